@@ -1,0 +1,188 @@
+"""The ``dcee-abs`` command line.
+
+``dcee-abs run`` brakes once and prints a summary (or one JSON object with
+``--json``); ``--out DIR`` adds a plot and the time series.  A user mistake
+gets one line on stderr naming the bad value and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from . import __version__
+from .control import CONTROLLERS, make_controller
+from .errors import InputError
+from .road import DistanceSwitchRoad, TimeSwitchRoad, UniformRoad, parse_surface
+
+#: Keys ``run --json`` always carries (later features add keys, never remove these).
+RUN_JSON_KEYS = ("controller", "surface", "v0_mps", "v_stop_mps", "seed", "stop_time_s",
+                 "stop_distance_m", "mean_decel_mps2", "wheel_lock_s", "bound_distance_m",
+                 "distance_ratio", "friction_utilisation_mean", "controller_step_us_median")
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line and exit 2."""
+
+    def error(self, message):  # noqa: D401 - argparse's hook
+        raise InputError(message)
+
+
+def _positive_float(name):
+    def parse(text):
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} {text!r} is not a number") from None
+        if not math.isfinite(value) or value <= 0:
+            raise argparse.ArgumentTypeError(f"{name} {text!r} must be a finite number > 0")
+        return value
+    return parse
+
+
+def _nonnegative_float(name):
+    def parse(text):
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} {text!r} is not a number") from None
+        if not math.isfinite(value) or value < 0:
+            raise argparse.ArgumentTypeError(f"{name} {text!r} must be a finite number >= 0")
+        return value
+    return parse
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="dcee-abs", description="Anti-lock braking with DCEE: simulate, "
+                     "estimate, compare.")
+    parser.add_argument("--version", action="version", version=f"dcee-abs {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    run = sub.add_parser("run", help="one straight-line braking manoeuvre")
+    run.add_argument("--controller", default="oracle",
+                     help=f"brake controller: {', '.join(sorted(CONTROLLERS))} (default oracle)")
+    run.add_argument("--surface", default="dry",
+                     help="dry, wet, snow or B,C,D,E (default dry)")
+    run.add_argument("--switch-to", metavar="SURF", help="surface the road changes to")
+    when = run.add_mutually_exclusive_group()
+    when.add_argument("--switch-at", metavar="SECONDS", type=_nonnegative_float("switch time"),
+                      help="time of the change [s]")
+    when.add_argument("--switch-at-distance", metavar="METRES",
+                      type=_nonnegative_float("switch distance"),
+                      help="distance the front axle travels before the change [m]")
+    run.add_argument("--speed", type=_positive_float("speed"), default=20.0,
+                     help="initial speed [m/s] (default 20)")
+    run.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    run.add_argument("--out", metavar="DIR", help="write run.png, the time series and summary.json")
+    run.add_argument("--format", choices=("csv", "parquet"), default="csv",
+                     help="time-series format with --out (default csv; parquet needs pandas, "
+                          "pyarrow)")
+    run.add_argument("--json", action="store_true", help="print one JSON object and nothing else")
+    return parser
+
+
+def _road_from_args(args):
+    first = parse_surface(args.surface)
+    if args.switch_to is None:
+        if args.switch_at is not None or args.switch_at_distance is not None:
+            raise InputError("--switch-at/--switch-at-distance need --switch-to SURF")
+        return UniformRoad(first)
+    second = parse_surface(args.switch_to)
+    if args.switch_at is not None:
+        return TimeSwitchRoad(first, second, args.switch_at)
+    if args.switch_at_distance is not None:
+        return DistanceSwitchRoad(first, second, args.switch_at_distance)
+    raise InputError("--switch-to needs --switch-at SECONDS or --switch-at-distance METRES")
+
+
+def _cmd_run(args) -> int:
+    from .io import prepare_out_dir, save_figure, write_json, write_timeseries
+    from .simulation import simulate
+
+    controller = make_controller(args.controller)
+    road = _road_from_args(args)
+    out = prepare_out_dir(args.out) if args.out else None
+    if args.format == "parquet" and out is not None:
+        try:
+            import pandas  # noqa: F401
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise InputError("--format parquet needs pandas and pyarrow: "
+                             "pip install 'dcee-abs[data]'") from None
+    show_progress = not args.json and sys.stderr.isatty()
+    progress = _progress_printer(args.speed) if show_progress else None
+    result = simulate(controller, road, args.speed, seed=args.seed, progress=progress)
+    if show_progress:
+        sys.stderr.write("\r" + " " * 60 + "\r")
+    summary = result.summary()
+    if out is not None:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        axes = result.plot()
+        save_figure(axes[0].figure, out / "run.png")
+        plt.close(axes[0].figure)
+        write_timeseries(result, out / f"timeseries.{args.format}", args.format)
+        write_json(summary, out / "summary.json")
+    if args.json:
+        print(json.dumps(summary, allow_nan=False))
+    else:
+        print(_summary_table(summary))
+        if out is not None:
+            print(f"wrote {out / 'run.png'}, {out / ('timeseries.' + args.format)}, "
+                  f"{out / 'summary.json'}")
+    return 0
+
+
+def _progress_printer(v0):
+    def show(t, U):
+        done = min(max((v0 - U) / v0, 0.0), 1.0)
+        sys.stderr.write(f"\rbraking: t = {t:6.3f} s, U = {U:6.2f} m/s [{'#' * int(30 * done):<30}]")
+        sys.stderr.flush()
+    return show
+
+
+def _fmt(value, spec):
+    return "n/a" if value is None else format(value, spec)
+
+
+def _summary_table(s) -> str:
+    rows = [
+        ("controller", s["controller"]),
+        ("surface", s["surface"]),
+        ("initial speed", f"{s['v0_mps']:g} m/s (seed {s['seed']})"),
+        ("stopped", "yes" if s["stopped"] else f"no, not by t_max = {s['t_max_s']:.1f} s"),
+        ("stop time", f"{_fmt(s['stop_time_s'], '.3f')} s  (bound {s['bound_time_s']:.3f} s)"),
+        ("stop distance", f"{_fmt(s['stop_distance_m'], '.2f')} m  "
+                          f"(bound {s['bound_distance_m']:.2f} m)"),
+        ("distance / bound", _fmt(s["distance_ratio"], ".4f")),
+        ("mean deceleration", f"{_fmt(s['mean_decel_mps2'], '.3f')} m/s^2"),
+        ("front slip peak/mean", f"{s['peak_abs_slip']:.3f} / {s['mean_abs_slip']:.3f}"),
+        ("wheel lock", f"{s['wheel_lock_s']:.3f} s"),
+        ("friction utilisation", f"{s['friction_utilisation_mean']:.3f}"),
+        ("controller step", f"{s['controller_step_us_median']:.1f} us median, "
+                            f"{s['controller_step_us_p99']:.1f} us p99"),
+    ]
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+
+
+def main(argv=None) -> int:
+    """Entry point of ``dcee-abs``; returns the exit status."""
+    try:
+        args = _build_parser().parse_args(argv)
+        if args.command == "run":
+            return _cmd_run(args)
+    except InputError as exc:
+        print(f"dcee-abs: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("dcee-abs: interrupted", file=sys.stderr)
+        return 130
+    return 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,35 @@
+"""Control: the controller interface, the slip-tracking law and the controllers."""
+
+from __future__ import annotations
+
+from ..errors import InputError
+from .base import ControlContext, Controller, Measurement, TruthSnapshot
+from .reference import FullBrakeController, OracleController
+from .slip_law import C_SLIP, slip_tracking_torque
+
+#: Controllers by command-line name.
+CONTROLLERS: dict[str, type] = {
+    OracleController.name: OracleController,
+    FullBrakeController.name: FullBrakeController,
+}
+
+
+def make_controller(name: str, **settings) -> Controller:
+    """A controller by name, with its settings as keyword arguments.
+
+    Raises
+    ------
+    InputError
+        For an unknown name.
+    """
+    try:
+        cls = CONTROLLERS[name]
+    except KeyError:
+        raise InputError(f"unknown controller {name!r}: choose from "
+                         f"{', '.join(sorted(CONTROLLERS))}") from None
+    return cls(**settings)
+
+
+__all__ = ["Controller", "ControlContext", "Measurement", "TruthSnapshot", "OracleController",
+           "FullBrakeController", "slip_tracking_torque", "C_SLIP", "CONTROLLERS",
+           "make_controller"]

@@ -1,0 +1,72 @@
+"""Reference controllers: the oracle (what the plant allows) and no ABS at all."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+from .base import ControlContext, Measurement
+from .slip_law import C_SLIP, slip_tracking_torque
+
+
+class OracleController:
+    """Knows the true state and surface and holds the true optimal slip.
+
+    It tracks the optimal slip of the surface under the front axle with the
+    feedback-linearising law of :mod:`~dcee_abs.control.slip_law`, fed with the
+    true slip, speed, acceleration and tyre force.  It tells what this plant
+    allows any ABS to reach; it is not a fair competitor.
+
+    Parameters
+    ----------
+    c : float
+        Slip convergence rate [1/s] (default 500, as the baselines).
+    """
+
+    name: ClassVar[str] = "oracle"
+    needs_truth: ClassVar[bool] = True
+    diagnostic_fields: ClassVar[tuple[str, ...]] = ("kappa_ref",)
+
+    def __init__(self, c: float = C_SLIP) -> None:
+        if not c > 0:
+            raise ValueError(f"slip gain c={c!r} must be > 0")
+        self.c = c
+        self._diag = {"kappa_ref": 0.0}
+        self._ctx: ControlContext | None = None
+
+    @property
+    def diagnostics(self):
+        return self._diag
+
+    def reset(self, context: ControlContext) -> None:
+        self._ctx = context
+        self._diag = {"kappa_ref": 0.0}
+
+    def step(self, measurement: Measurement) -> float:
+        truth = measurement.truth
+        if truth is None:
+            raise RuntimeError("the oracle needs the truth: run it through simulate()")
+        kappa_ref = truth.surface_front.optimal_slip
+        self._diag = {"kappa_ref": kappa_ref}
+        return slip_tracking_torque(truth.kappa_front, kappa_ref, truth.V_front, truth.dV_front,
+                                    truth.Fx_front, self._ctx.vehicle, self.c)
+
+
+class FullBrakeController:
+    """No ABS: the largest brake torque from the first step; the wheels lock."""
+
+    name: ClassVar[str] = "none"
+    needs_truth: ClassVar[bool] = False
+    diagnostic_fields: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(self) -> None:
+        self._u = 0.0
+
+    @property
+    def diagnostics(self):
+        return {}
+
+    def reset(self, context: ControlContext) -> None:
+        self._u = context.u_max
+
+    def step(self, measurement: Measurement) -> float:
+        return self._u

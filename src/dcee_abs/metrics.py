@@ -1,0 +1,184 @@
+"""Run metrics and the physical bound on stopping distance (SPEC 8).
+
+The bound is the best any controller can do with front-only braking and
+quasi-static load transfer: the front tyres at peak friction ``mu*`` carry
+``F_zf = m g (x_G - b)/L + m a h / L``, so ``m a = mu* F_zf`` gives::
+
+    a* = mu* g ((x_G - b) / L) / (1 - mu* h / L)       (x_G = 0: |b| / L)
+    d* = (v0^2 - v_stop^2) / (2 a*)
+
+and, on a changing road, the same piecewise in time or distance.  Rear tyres and
+wheel inertia are left out; the suspension transient can briefly beat the
+quasi-static load, so a ratio a hair below 1 is possible.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .errors import InputError
+from .road.schedule import DistanceSwitchRoad, Road, TimeSwitchRoad, UniformRoad
+from .vehicle.params import VehicleParams
+
+#: Front slip magnitude above which a wheel counts as locked [-].
+LOCK_SLIP = 0.5
+#: Body speed below which lock is not counted [m/s].
+LOCK_MIN_SPEED = 2.0
+
+
+def decel_bound(mu_peak: float, vehicle: VehicleParams) -> float:
+    """Largest steady deceleration with front-only braking [m/s^2].
+
+    Parameters
+    ----------
+    mu_peak : float
+        Peak friction coefficient of the surface under the front axle [-].
+    vehicle : VehicleParams
+    """
+    v = vehicle
+    denominator = 1.0 - mu_peak * v.h / v.L
+    if denominator <= 0:
+        raise InputError(f"peak friction {mu_peak:g} would tip the car over (mu h / L >= 1)")
+    return mu_peak * v.g * ((v.x_G - v.b) / v.L) / denominator
+
+
+@dataclass(frozen=True)
+class BrakingBound:
+    """The analytic bound of a stop.
+
+    Attributes
+    ----------
+    distance : float
+        Shortest stopping distance to ``v_stop`` [m].
+    time : float
+        Stop time of that ideal stop [s].
+    """
+
+    distance: float
+    time: float
+
+
+def stopping_bound(road: Road, v0: float, v_stop: float, vehicle: VehicleParams) -> BrakingBound:
+    """Shortest stop from ``v0`` to ``v_stop`` [m/s] on ``road``, piecewise exact.
+
+    Uniform roads and the built-in time and distance switches are solved in
+    closed form; any other road is integrated with 0.1 ms steps of constant
+    deceleration.
+    """
+    if v0 <= v_stop:
+        return BrakingBound(0.0, 0.0)
+    if isinstance(road, UniformRoad):
+        a = decel_bound(road.surface.peak_friction, vehicle)
+        return BrakingBound((v0 ** 2 - v_stop ** 2) / (2 * a), (v0 - v_stop) / a)
+    if isinstance(road, TimeSwitchRoad):
+        a1 = decel_bound(road.before.peak_friction, vehicle)
+        a2 = decel_bound(road.after.peak_friction, vehicle)
+        ts = road.t_switch
+        if v0 - a1 * ts <= v_stop:
+            return BrakingBound((v0 ** 2 - v_stop ** 2) / (2 * a1), (v0 - v_stop) / a1)
+        v1 = v0 - a1 * ts
+        return BrakingBound(v0 * ts - 0.5 * a1 * ts ** 2 + (v1 ** 2 - v_stop ** 2) / (2 * a2),
+                            ts + (v1 - v_stop) / a2)
+    if isinstance(road, DistanceSwitchRoad):
+        a1 = decel_bound(road.before.peak_friction, vehicle)
+        a2 = decel_bound(road.after.peak_friction, vehicle)
+        xs = road.x_switch
+        if (v0 ** 2 - v_stop ** 2) / (2 * a1) <= xs:
+            return BrakingBound((v0 ** 2 - v_stop ** 2) / (2 * a1), (v0 - v_stop) / a1)
+        v1 = math.sqrt(v0 ** 2 - 2 * a1 * xs)
+        return BrakingBound(xs + (v1 ** 2 - v_stop ** 2) / (2 * a2),
+                            (v0 - v1) / a1 + (v1 - v_stop) / a2)
+    return _integrated_bound(road, v0, v_stop, vehicle)
+
+
+def _integrated_bound(road, v0, v_stop, vehicle, h=1e-4, t_max=600.0):
+    t = x = 0.0
+    v = v0
+    while t < t_max:
+        front, _ = road.surfaces_at(t, x, x - vehicle.L)
+        a = decel_bound(front.peak_friction, vehicle)
+        if v - a * h <= v_stop:
+            tau = (v - v_stop) / a
+            return BrakingBound(x + v * tau - 0.5 * a * tau ** 2, t + tau)
+        x += v * h - 0.5 * a * h * h
+        v -= a * h
+        t += h
+    raise InputError("the ideal car does not stop within 600 s on this road")
+
+
+@dataclass(frozen=True)
+class RunMetrics:
+    """Figures of one braking run (SPEC 8).
+
+    Attributes
+    ----------
+    stopped : bool
+        Whether the body speed reached ``v_stop`` before ``t_max``.
+    stop_time_s : float or None
+        Time to reach ``v_stop`` [s], interpolated within the last period.
+    stop_distance_m : float or None
+        Distance travelled by then [m].
+    mean_decel_mps2 : float or None
+        ``(v0 - v_stop) / stop_time`` [m/s^2].
+    peak_abs_slip, mean_abs_slip : float
+        Largest and mean front slip magnitude while braking [-].
+    wheel_lock_s : float
+        Time with front ``|kappa| > 0.5`` while ``U > 2 m/s`` [s].
+    friction_utilisation_mean : float
+        Mean of ``|F_x,front| / (mu_peak F_z,front)`` while braking [-].
+    bound_distance_m, bound_time_s : float
+        The analytic bound of the same stop [m], [s].
+    distance_ratio : float or None
+        ``stop_distance / bound_distance`` [-].
+    controller_step_us_median, controller_step_us_p99 : float
+        Wall time of one controller step [microseconds].
+    """
+
+    stopped: bool
+    stop_time_s: float | None
+    stop_distance_m: float | None
+    mean_decel_mps2: float | None
+    peak_abs_slip: float
+    mean_abs_slip: float
+    wheel_lock_s: float
+    friction_utilisation_mean: float
+    bound_distance_m: float
+    bound_time_s: float
+    distance_ratio: float | None
+    controller_step_us_median: float
+    controller_step_us_p99: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def compute_metrics(signals: dict[str, np.ndarray], dt: float, v0: float, v_stop: float,
+                    stop_time: float | None, stop_distance: float | None,
+                    bound: BrakingBound, step_us: np.ndarray) -> RunMetrics:
+    """Metrics from the logged time series of a run (see :func:`~dcee_abs.simulate`)."""
+    U = signals["U"]
+    braking = U > v_stop
+    kappa = np.abs(signals["kappa_front"][braking])
+    locked = (np.abs(signals["kappa_front"]) > LOCK_SLIP) & (U > LOCK_MIN_SPEED)
+    peak = signals["peak_front"][braking]
+    util = np.abs(signals["Fx_front"][braking]) / np.where(peak > 0, peak, np.inf)
+    stopped = stop_time is not None
+    return RunMetrics(
+        stopped=stopped,
+        stop_time_s=stop_time,
+        stop_distance_m=stop_distance,
+        mean_decel_mps2=(v0 - v_stop) / stop_time if stopped and stop_time > 0 else None,
+        peak_abs_slip=float(kappa.max()) if kappa.size else 0.0,
+        mean_abs_slip=float(kappa.mean()) if kappa.size else 0.0,
+        wheel_lock_s=float(locked.sum() * dt),
+        friction_utilisation_mean=float(util.mean()) if util.size else 0.0,
+        bound_distance_m=bound.distance,
+        bound_time_s=bound.time,
+        distance_ratio=(stop_distance / bound.distance
+                        if stopped and bound.distance > 0 else None),
+        controller_step_us_median=float(np.median(step_us)) if step_us.size else 0.0,
+        controller_step_us_p99=float(np.percentile(step_us, 99)) if step_us.size else 0.0,
+    )

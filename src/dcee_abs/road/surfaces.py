@@ -1,0 +1,137 @@
+"""Road surfaces: Magic Formula coefficient sets, the paper's presets, parsing.
+
+A :class:`Surface` is four Magic Formula coefficients (eq. 8) with a name.  The
+presets are the paper's Table 2.  Users bring their own as ``"B,C,D,E"``.
+
+Physical range (checked on construction; an :class:`~dcee_abs.errors.InputError`
+names the bad value):
+
+* ``B > 0`` and ``D > 0``: a tyre that brakes, with positive slip stiffness.
+* ``0 < C <= 2``: with ``C > 2`` the friction changes sign at large slip (the
+  braking force would push the car forward).
+* ``E <= 1``: Pacejka's condition; with ``E > 1`` the curve folds back near zero
+  slip.
+* every coefficient finite.
+
+The peak friction and the optimal slip are found numerically over braking slip
+in ``[-1, 0]`` (for ``C >= 1`` the peak equals ``D``; for ``C < 1`` there is no
+interior peak and the largest friction is at full lock).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from ..errors import InputError
+from .tyre import magic_formula
+
+
+@dataclass(frozen=True)
+class Surface:
+    """A road surface as Magic Formula coefficients.
+
+    Parameters
+    ----------
+    B : float
+        Stiffness factor [-].
+    C : float
+        Shape factor [-].
+    D : float
+        Peak factor [-]: the peak friction coefficient when ``C >= 1``.
+    E : float
+        Curvature factor [-].
+    name : str, optional
+        Label for tables and plots; ``"B,C,D,E"`` if not given.
+    """
+
+    B: float
+    C: float
+    D: float
+    E: float
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        for field in ("B", "C", "D", "E"):
+            value = getattr(self, field)
+            if not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise InputError(f"surface coefficient {field}={value!r} is not a finite number")
+            object.__setattr__(self, field, float(value))
+        if self.B <= 0:
+            raise InputError(f"surface coefficient B={self.B:g} must be > 0 (slip stiffness)")
+        if self.D <= 0:
+            raise InputError(f"surface coefficient D={self.D:g} must be > 0 (peak friction)")
+        if not 0 < self.C <= 2:
+            raise InputError(f"surface coefficient C={self.C:g} must be in (0, 2] "
+                             "(above 2 the friction reverses sign at large slip)")
+        if self.E > 1:
+            raise InputError(f"surface coefficient E={self.E:g} must be <= 1 "
+                             "(above 1 the curve folds back near zero slip)")
+        if not self.name:
+            object.__setattr__(self, "name", f"{self.B:g},{self.C:g},{self.D:g},{self.E:g}")
+
+    @property
+    def coefficients(self) -> tuple[float, float, float, float]:
+        """``(B, C, D, E)`` [-]."""
+        return (self.B, self.C, self.D, self.E)
+
+    def mu(self, kappa):
+        """Friction coefficient at slip ``kappa`` [-] (eq. 8), vectorised."""
+        return magic_formula(kappa, self.B, self.C, self.D, self.E)
+
+    @property
+    def optimal_slip(self) -> float:
+        """Slip of largest braking friction [-] (negative)."""
+        return _peak(self.coefficients)[0]
+
+    @property
+    def peak_friction(self) -> float:
+        """Largest braking friction coefficient magnitude [-] (positive)."""
+        return _peak(self.coefficients)[1]
+
+
+@lru_cache(maxsize=256)
+def _peak(coefficients: tuple[float, float, float, float]) -> tuple[float, float]:
+    B, C, D, E = coefficients
+    grid = np.linspace(-1.0, 0.0, 2001)
+    mu = magic_formula(grid, B, C, D, E)
+    i = int(np.argmin(mu))
+    if i == 0:  # no interior peak: the most friction is at full lock
+        return -1.0, float(-mu[0])
+    lo, hi = grid[i - 1], grid[min(i + 1, grid.size - 1)]
+    res = minimize_scalar(lambda k: float(magic_formula(k, B, C, D, E)),
+                          bounds=(lo, hi), method="bounded", options={"xatol": 1e-9})
+    return float(res.x), float(-res.fun)
+
+
+#: Table 2 of the paper.
+DRY = Surface(5.0, 1.4601, 1.3, -10.3522, "dry")
+WET = Surface(10.695, 1.4, 0.8, -3.5, "wet")
+SNOW = Surface(20.0, 1.5354, 0.3, 0.8525, "snow")
+
+PRESETS: dict[str, Surface] = {s.name: s for s in (DRY, WET, SNOW)}
+
+
+def parse_surface(text: str) -> Surface:
+    """A surface from a preset name (``dry``, ``wet``, ``snow``) or ``"B,C,D,E"``.
+
+    Raises
+    ------
+    InputError
+        For an unknown name, a malformed list or non-physical coefficients.
+    """
+    key = text.strip().lower()
+    if key in PRESETS:
+        return PRESETS[key]
+    parts = [p.strip() for p in key.split(",")]
+    if len(parts) != 4:
+        raise InputError(f"unknown surface {text!r}: use dry, wet, snow or B,C,D,E")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise InputError(f"surface {text!r} is not four numbers B,C,D,E") from None
+    return Surface(*values)

@@ -1,0 +1,73 @@
+"""Steady-state tyre: the Magic Formula (eq. 8) and the slip ratio (eq. 9).
+
+One implementation of each, vectorised over any array shape, used by the plant,
+the estimator, the controllers and the plots alike.
+
+Sign convention (SAE J670, the paper's): slip ``kappa = (omega R - U) / U`` is
+negative under braking, and so is the friction coefficient it produces.  The ABS
+literature's positive braking slip ``lam = -kappa`` is offered by
+:func:`braking_slip` and is never used inside the core.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+#: Speed below which the slip denominator is held constant [m/s].
+U_FLOOR = 0.5
+
+
+def magic_formula(kappa: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike,
+                  E: ArrayLike) -> np.ndarray:
+    """Friction coefficient of the Magic Formula, eq. (8).
+
+    ``mu = D sin(C arctan(B kappa - E (B kappa - arctan(B kappa))))``
+
+    Parameters
+    ----------
+    kappa : array_like
+        Longitudinal slip ratio [-], negative under braking.
+    B, C, D, E : array_like
+        Stiffness, shape, peak and curvature factors [-]; broadcast against
+        ``kappa`` (a leading particle axis works as it is).
+
+    Returns
+    -------
+    numpy.ndarray
+        Friction coefficient ``mu`` [-], same sign as ``kappa``.
+    """
+    bk = np.multiply(B, kappa)
+    return np.multiply(D, np.sin(np.multiply(C, np.arctan(bk - np.multiply(E, bk - np.arctan(bk))))))
+
+
+def slip_ratio(omega: ArrayLike, U: ArrayLike, R: float,
+               u_floor: float = U_FLOOR) -> np.ndarray:
+    """Longitudinal slip ratio, eq. (9), with a floor on the denominator.
+
+    ``kappa = (omega R - U) / max(U, u_floor)``
+
+    Parameters
+    ----------
+    omega : array_like
+        Wheel spin speed [rad/s].
+    U : array_like
+        Longitudinal speed of the wheel centre over the ground [m/s].
+    R : float
+        Rolling radius [m].
+    u_floor : float, optional
+        Smallest denominator [m/s]; keeps the slip finite (and the wheel mode
+        integrable) as the vehicle stops.  Default 0.5 m/s.
+
+    Returns
+    -------
+    numpy.ndarray
+        Slip ratio [-], negative under braking.
+    """
+    U = np.asarray(U, dtype=float)
+    return (np.multiply(omega, R) - U) / np.maximum(U, u_floor)
+
+
+def braking_slip(kappa: ArrayLike) -> np.ndarray:
+    """Positive braking slip ``lam = -kappa`` of the ABS literature [-]."""
+    return -np.asarray(kappa, dtype=float)

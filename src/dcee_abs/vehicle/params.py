@@ -1,0 +1,97 @@
+"""Vehicle parameters (the paper's Table 1) as a frozen dataclass with units."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+from ..errors import InputError
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Rigid-body, suspension and wheel parameters of a two-axle car.
+
+    Axes follow SAE J670 (x forward, z down) with the body origin O on the ground
+    plane below the centre of gravity at static equilibrium.  ``a`` and ``b``
+    are the signed x-coordinates of the front and rear axle (``b < 0``), as in
+    the paper; ``z_G = -h``.
+
+    Parameters
+    ----------
+    m : float
+        Total mass [kg].
+    I_yy : float
+        Pitch inertia of the body about its centre of gravity [kg m^2] (the paper
+        prints kg/m^3).
+    a : float
+        x of the front axle from the centre of gravity [m], > 0.
+    b : float
+        x of the rear axle from the centre of gravity [m], < 0.
+    h : float
+        Height of the centre of gravity above the ground [m] (``z_G = -h``).
+    x_G : float
+        x of the centre of gravity from O [m].
+    k_f, k_r : float
+        Suspension stiffness per corner, front and rear [N/m].
+    c_f, c_r : float
+        Suspension damping per corner, front and rear [N s/m] (the paper prints
+        N/m^2).
+    R : float
+        Rolling radius [m].
+    I_w : float
+        Spin inertia of one wheel [kg m^2] (the paper prints kg/m^3).
+    g : float
+        Gravitational acceleration [m/s^2].
+    brake_torque_max : float
+        Largest brake torque one front wheel can take [N m].
+    """
+
+    m: float = 1838.35
+    I_yy: float = 3983.0
+    a: float = 1.455
+    b: float = -1.575
+    h: float = 0.4427
+    x_G: float = 0.0
+    k_f: float = 20090.0
+    k_r: float = 22700.0
+    c_f: float = 2000.0
+    c_r: float = 2260.0
+    R: float = 0.29
+    I_w: float = 1.25
+    g: float = 9.81
+    brake_torque_max: float = 3000.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not isinstance(value, (int, float)) or value != value:
+                raise InputError(f"vehicle parameter {f.name}={value!r} is not a number")
+        positive = ("m", "I_yy", "a", "h", "k_f", "k_r", "R", "I_w", "g", "brake_torque_max")
+        for name in positive:
+            if getattr(self, name) <= 0:
+                raise InputError(f"vehicle parameter {name}={getattr(self, name)!r} must be > 0")
+        if self.b >= 0:
+            raise InputError(f"vehicle parameter b={self.b!r} must be < 0 (rear axle behind the CG)")
+        if self.c_f < 0 or self.c_r < 0:
+            raise InputError("vehicle damping must be >= 0")
+
+    @property
+    def L(self) -> float:
+        """Wheelbase ``a + |b|`` [m]."""
+        return self.a - self.b
+
+    @property
+    def z_G(self) -> float:
+        """z of the centre of gravity from O [m] (negative: above the ground)."""
+        return -self.h
+
+    @property
+    def static_axle_loads(self) -> tuple[float, float]:
+        """Static normal load on the front and the rear axle [N]."""
+        w = self.m * self.g
+        return w * (self.x_G - self.b) / self.L, w * (self.a - self.x_G) / self.L
+
+
+def jaguar_xj() -> VehicleParams:
+    """The paper's vehicle (Table 1), a Jaguar XJ."""
+    return VehicleParams()

@@ -1,0 +1,56 @@
+"""Magic Formula (eq. 8) and slip ratio (eq. 9)."""
+
+import numpy as np
+import pytest
+
+from dcee_abs.road import DRY, PRESETS, SNOW, WET, braking_slip, magic_formula, slip_ratio
+
+
+@pytest.mark.parametrize("surface", PRESETS.values(), ids=PRESETS)
+def test_zero_slip_gives_zero_friction(surface):
+    assert surface.mu(0.0) == 0.0
+
+
+@pytest.mark.parametrize("surface", PRESETS.values(), ids=PRESETS)
+def test_friction_is_odd_and_negative_under_braking(surface):
+    k = np.linspace(0.001, 1.0, 500)
+    assert np.allclose(surface.mu(-k), -surface.mu(k), rtol=0, atol=1e-15)
+    assert np.all(surface.mu(-k) < 0)
+
+
+@pytest.mark.parametrize("surface", PRESETS.values(), ids=PRESETS)
+def test_slope_at_origin_is_BCD(surface):
+    h = 1e-7
+    slope = (surface.mu(h) - surface.mu(-h)) / (2 * h)
+    assert slope == pytest.approx(surface.B * surface.C * surface.D, rel=1e-6)
+
+
+@pytest.mark.parametrize("surface,slip", [(DRY, -0.15), (WET, -0.104), (SNOW, -0.18)],
+                         ids=["dry", "wet", "snow"])
+def test_table2_optimal_slip_and_peak(surface, slip):
+    assert surface.optimal_slip == pytest.approx(slip, abs=5e-4)
+    # C >= 1: the peak friction equals D.
+    assert surface.peak_friction == pytest.approx(surface.D, rel=1e-9)
+
+
+def test_vectorised_with_leading_particle_axis():
+    n = 7
+    B = np.linspace(4, 21, n)[:, None]
+    C = np.full((n, 1), 1.4)
+    D = np.linspace(0.2, 1.6, n)[:, None]
+    E = np.zeros((n, 1))
+    kappa = np.linspace(-0.3, 0.0, 5)
+    mu = magic_formula(kappa, B, C, D, E)
+    assert mu.shape == (n, 5)
+    for i in range(n):
+        assert np.allclose(mu[i], magic_formula(kappa, B[i, 0], C[i, 0], D[i, 0], E[i, 0]))
+
+
+def test_slip_ratio_free_rolling_locked_and_floor():
+    R = 0.29
+    assert slip_ratio(20 / R, 20.0, R) == pytest.approx(0.0, abs=1e-15)
+    assert slip_ratio(0.0, 20.0, R) == -1.0
+    # Below the floor the denominator is held at 0.5 m/s: finite, not -1/0.
+    assert slip_ratio(0.0, 0.1, R) == pytest.approx(-0.1 / 0.5)
+    assert np.isfinite(slip_ratio(0.0, 0.0, R))
+    assert braking_slip(-0.15) == 0.15
