@@ -1,0 +1,77 @@
+"""The dcee-abs command line: output, files, and one-line errors with exit 2."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from dcee_abs.cli import RUN_JSON_KEYS, main
+
+
+def test_run_json_is_one_object_with_the_keys(capsys):
+    assert main(["run", "--controller", "oracle", "--surface", "wet", "--speed", "4",
+                 "--seed", "3", "--json"]) == 0
+    out = capsys.readouterr().out
+    obj = json.loads(out)
+    assert set(RUN_JSON_KEYS) <= set(obj)
+    assert obj["controller"] == "oracle" and obj["surface"] == "wet" and obj["seed"] == 3
+    assert obj["v0_mps"] == 4.0 and obj["v_stop_mps"] == 0.5
+    assert obj["distance_ratio"] == pytest.approx(obj["stop_distance_m"] / obj["bound_distance_m"])
+
+
+def test_run_table_and_out_files(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["run", "--controller", "none", "--surface", "5,1.4,0.9,-1", "--speed", "4",
+                 "--switch-to", "snow", "--switch-at-distance", "1", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "distance / bound" in text and "5,1.4,0.9,-1->snow@1m" in text
+    for name in ("run.png", "timeseries.csv", "summary.json"):
+        assert (out / name).stat().st_size > 0
+    header = (out / "timeseries.csv").read_text().splitlines()[0]
+    assert header.startswith("time [s],x [m],U [m/s]")
+    assert not list(out.glob(".*tmp"))            # no temporary files left behind
+
+
+def test_parquet_time_series(tmp_path, capsys):
+    pd = pytest.importorskip("pandas")
+    assert main(["run", "--speed", "3", "--out", str(tmp_path), "--format", "parquet"]) == 0
+    frame = pd.read_parquet(tmp_path / "timeseries.parquet")
+    assert {"time", "U", "kappa_front"} <= set(frame.columns)
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["--controller", "pid"], "'pid'"),
+    (["--surface", "ice"], "'ice'"),
+    (["--surface", "1,2"], "'1,2'"),
+    (["--surface", "5,1.4,0,-1"], "D=0"),
+    (["--surface", "5,-1,1,-1"], "C=-1"),
+    (["--surface", "nan,1.4,1,0"], "B=nan"),
+    (["--speed", "0"], "speed '0'"),
+    (["--speed", "-3"], "speed '-3'"),
+    (["--speed", "fast"], "speed 'fast'"),
+    (["--switch-to", "wet", "--switch-at", "-1"], "switch time '-1'"),
+    (["--switch-to", "wet"], "--switch-at"),
+    (["--switch-at", "0.5"], "--switch-to"),
+    (["--switch-to", "mud", "--switch-at", "0.5"], "'mud'"),
+    (["--switch-to", "wet", "--switch-at", "1", "--switch-at-distance", "2"], "not allowed"),
+])
+def test_bad_input_one_line_exit_2(argv, needle, capsys):
+    assert main(["run", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("dcee-abs: error:") and needle in err
+
+
+def test_unwritable_out_dir(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["run", "--speed", "2", "--out", str(blocker / "sub")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(blocker / "sub") in err
+
+
+def test_installed_command_gives_no_traceback():
+    proc = subprocess.run([sys.executable, "-m", "dcee_abs.cli", "run", "--surface", "0,1,1,1"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr and proc.stderr.count("\n") == 1
