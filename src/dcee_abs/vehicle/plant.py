@@ -148,6 +148,7 @@ class SevenDofPlant:
                       [0.0, v.m, -v.m * v.x_G],
                       [v.m * v.z_G, -v.m * v.x_G, I_O]])
         self._M_inv = np.linalg.inv(M)
+        self._M_inv_rows = tuple(self._M_inv.ravel().tolist())
         self._surface_cache: dict = {}
 
     # ------------------------------------------------------------------ state
@@ -160,13 +161,15 @@ class SevenDofPlant:
 
     def road_positions(self, s: np.ndarray) -> tuple[float, float]:
         """Road coordinates of the front and rear axle [m] (front starts at 0)."""
+        return self._road_positions(float(s[StateIndex.X]), float(s[StateIndex.PHI]))
+
+    def _road_positions(self, X: float, phi: float) -> tuple[float, float]:
         v = self.vehicle
-        c = math.cos(s[StateIndex.PHI])
-        X = s[StateIndex.X]
+        c = math.cos(phi)
         return X + v.a * c - v.a, X + v.b * c - v.a
 
-    def _coefficients(self, t: float, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        front, rear = self.road.surfaces_at(t, *self.road_positions(s))
+    def _coefficients(self, t: float, X: float, phi: float) -> tuple[np.ndarray, np.ndarray]:
+        front, rear = self.road.surfaces_at(t, *self._road_positions(X, phi))
         key = (front, rear)
         cached = self._surface_cache.get(key)
         if cached is None:
@@ -190,34 +193,36 @@ class SevenDofPlant:
             Brake torque magnitude on each front wheel [N m], ``u >= 0``.
         """
         v = self.vehicle
-        X, Z, phi, U, W, q = s[:6]
+        X, Z, phi, U, W, q = s[:6].tolist()
         omega = s[6:10]
         cp, sp = math.cos(phi), math.sin(phi)
+        x = self._x
 
         # Earth-frame kinematics of O and of the corner points (x_j, 0).
         Xdot = U * cp + W * sp
         Zdot = -U * sp + W * cp
-        delta = Z - self._x * sp                        # suspension deflection
-        delta_dot = Zdot - self._x * q * cp
+        delta = Z - x * sp                              # suspension deflection
+        delta_dot = Zdot - (q * cp) * x
         # Contact patches: on the road below the corner points, in body axes.
-        rx = self._x + delta * sp
-        rz = -delta * cp
-        V = Xdot - self._x * q * sp - q * delta         # ground speed of the body there
+        rx = x + delta * sp
+        rz = delta * -cp
+        V = (Xdot - q * delta) - (q * sp) * x           # ground speed of the body there
 
         # Suspension forces, eqs. (4)-(5), on top of the static share.
         Fz = np.maximum(self._N0 + self._k * delta + self._c * delta_dot, 0.0)
 
         # Tyre forces, eqs. (7)-(9).
-        (B, C, D, E), mu_peak = self._coefficients(t, s)
+        (B, C, D, E), mu_peak = self._coefficients(t, X, phi)
         kappa = slip_ratio(omega, V, v.R, self.u_floor)
         mu = magic_formula(kappa, B, C, D, E)
         Fx = mu * Fz
 
         # Wheel spin, eq. (6): front brakes only, a brake never reverses a wheel.
-        brake = u * min(max(float(omega[0]) / OMEGA_EPS, -1.0), 1.0)
-        brake2 = u * min(max(float(omega[1]) / OMEGA_EPS, -1.0), 1.0)
-        torque = np.array([-brake, -brake2, 0.0, 0.0])
-        omega_dot = (torque - v.R * Fx) / v.I_w
+        w1, w2 = float(omega[0]), float(omega[1])
+        brake1 = u * min(max(w1 / OMEGA_EPS, -1.0), 1.0)
+        brake2 = u * min(max(w2 / OMEGA_EPS, -1.0), 1.0)
+        torque = np.array([-brake1, -brake2, 0.0, 0.0])
+        omega_dot = (torque - v.R * Fx) * (1.0 / v.I_w)
 
         # Road forces (along, normal to the road) resolved in body axes.
         Fx_j_body = Fx * cp + Fz * sp
@@ -225,24 +230,27 @@ class SevenDofPlant:
         mg = v.m * v.g
         sum_Fx = float(Fx_j_body.sum()) - mg * sp
         sum_Fz = float(Fz_j_body.sum()) + mg * cp
-        sum_My = (float((rz * Fx_j_body - rx * Fz_j_body).sum())
+        sum_My = (float(np.dot(rz, Fx_j_body) - np.dot(rx, Fz_j_body))
                   + v.z_G * (-mg * sp) - v.x_G * mg * cp)
 
         # Eqs. (1)-(3): the body-axis Newton-Euler equations about O.
         m, xG, zG = v.m, v.x_G, v.z_G
-        rhs = np.array([sum_Fx - m * W * q + m * xG * q * q,                 # eq. (1)
-                        sum_Fz + m * U * q + m * zG * q * q,                 # eq. (2)
-                        sum_My - m * zG * W * q - m * xG * U * q])           # eq. (3)
-        Udot, Wdot, qdot = self._M_inv @ rhs
+        r1 = sum_Fx - m * W * q + m * xG * q * q                            # eq. (1)
+        r2 = sum_Fz + m * U * q + m * zG * q * q                            # eq. (2)
+        r3 = sum_My - m * zG * W * q - m * xG * U * q                       # eq. (3)
+        Mi = self._M_inv_rows
+        Udot = Mi[0] * r1 + Mi[1] * r2 + Mi[2] * r3
+        Wdot = Mi[3] * r1 + Mi[4] * r2 + Mi[5] * r3
+        qdot = Mi[6] * r1 + Mi[7] * r2 + Mi[8] * r3
 
         # Power dissipated: tyre slip, brakes, dampers (all >= 0).
-        P_diss = (float(-(Fx * (V - v.R * omega)).sum())
-                  + brake * float(omega[0]) + brake2 * float(omega[1])
-                  + float((self._c * delta_dot * delta_dot)[Fz > 0].sum()))
+        damper = self._c * delta_dot
+        P_diss = (float(np.dot(Fx, v.R * omega - V))
+                  + brake1 * w1 + brake2 * w2
+                  + float(np.dot(np.where(Fz > 0.0, damper, 0.0), delta_dot)))
 
         ds = np.empty(N_STATES)
-        ds[0], ds[1], ds[2] = Xdot, Zdot, q
-        ds[3], ds[4], ds[5] = Udot, Wdot, qdot
+        ds[:6] = (Xdot, Zdot, q, Udot, Wdot, qdot)
         ds[6:10] = omega_dot
         ds[10] = P_diss
         return PlantOutputs(V=V, kappa=kappa, mu=mu, Fz=Fz, Fx=Fx, mu_peak=mu_peak,
