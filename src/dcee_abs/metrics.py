@@ -182,3 +182,56 @@ def compute_metrics(signals: dict[str, np.ndarray], dt: float, v0: float, v_stop
         controller_step_us_median=float(np.median(step_us)) if step_us.size else 0.0,
         controller_step_us_p99=float(np.percentile(step_us, 99)) if step_us.size else 0.0,
     )
+
+
+#: Step at which the paper quotes the state error ("below 0.5 % after 13 steps").
+STATE_ERROR_STEP = 13
+#: Relative band on D that counts as re-converged after a surface change.
+RECONVERGE_BAND = 0.10
+
+
+def estimator_metrics(signals: dict[str, np.ndarray], step_us: np.ndarray) -> dict:
+    """Estimation figures of a run with an observer.
+
+    Returns
+    -------
+    dict
+        ``state_rel_error_step13``: largest relative error of the posterior mean
+        of U, omega_f, omega_r at step 13 [-]; ``D_rel_error_final`` [-];
+        ``theta_final`` ``[B, C, D, E]``; ``resets`` (retrogressive resets);
+        ``missing`` (measurements not used); ``resample_fraction`` [-];
+        ``reconverge_time_s`` after a surface change: time from the change
+        under the front axle until the D estimate stays within 10 % of the new
+        D [s] (None if it never does, absent without a change);
+        ``estimator_step_us_median`` and ``_p99`` [microseconds].
+    """
+    k = min(STATE_ERROR_STEP, signals["time"].size - 1)
+    truth = [signals["U"][k], signals["omega_front"][k], signals["omega_rear"][k]]
+    est = [signals["est_U"][k], signals["est_omega_f"][k], signals["est_omega_r"][k]]
+    state_err = max(abs(e - t) / abs(t) for e, t in zip(est, truth))
+    D_true, D_est = signals["surface_D"], signals["est_D"]
+    out = {
+        "state_rel_error_step13": float(state_err),
+        "D_rel_error_final": float(abs(D_est[-1] - D_true[-1]) / D_true[-1]),
+        "theta_final": [float(signals[f"est_{f}"][-1]) for f in ("B", "C", "D", "E")],
+        "resets": int(signals["est_diag_resets"][-1]) if "est_diag_resets" in signals else 0,
+        "missing": int(signals["est_diag_missing"][-1]) if "est_diag_missing" in signals else 0,
+        "resample_fraction": (float(signals["est_diag_resampled"].mean())
+                              if "est_diag_resampled" in signals else 0.0),
+        "estimator_step_us_median": float(np.median(step_us[1:])) if step_us.size > 1 else 0.0,
+        "estimator_step_us_p99": (float(np.percentile(step_us[1:], 99))
+                                  if step_us.size > 1 else 0.0),
+    }
+    changes = np.flatnonzero(np.diff(D_true) != 0)
+    if changes.size:
+        i_switch = changes[0] + 1
+        t = signals["time"]
+        outside = np.abs(D_est[i_switch:] - D_true[i_switch:]) > RECONVERGE_BAND * D_true[i_switch:]
+        if not outside.any():
+            out["reconverge_time_s"] = 0.0
+        elif outside[-1]:
+            out["reconverge_time_s"] = None
+        else:
+            last_out = i_switch + int(np.flatnonzero(outside)[-1])
+            out["reconverge_time_s"] = float(t[last_out + 1] - t[i_switch])
+    return out

@@ -28,7 +28,8 @@ import numpy as np
 
 from .control.base import ControlContext, Controller, Measurement, TruthSnapshot
 from .errors import InputError
-from .metrics import BrakingBound, RunMetrics, compute_metrics, stopping_bound
+from .metrics import (BrakingBound, RunMetrics, compute_metrics, estimator_metrics,
+                      stopping_bound)
 from .road.schedule import as_road
 from .sensors import SpeedSensors
 from .vehicle.params import VehicleParams
@@ -61,6 +62,10 @@ SIGNAL_UNITS: dict[str, str] = {
     "y_U": "m/s",             # measurements
     "y_omega_front": "rad/s",
     "y_omega_rear": "rad/s",
+    "surface_B": "-",         # Magic Formula coefficients under the front axle
+    "surface_C": "-",
+    "surface_D": "-",
+    "surface_E": "-",
 }
 
 
@@ -83,6 +88,9 @@ class SimulationResult:
         Controller, surface, initial speed, seed and the loop's constants.
     step_us : ndarray
         Wall time of each controller step [microseconds].
+    estimator : dict or None
+        Estimation figures when an observer ran (see
+        :func:`~dcee_abs.metrics.estimator_metrics`).
     """
 
     time: np.ndarray
@@ -91,6 +99,7 @@ class SimulationResult:
     bound: BrakingBound
     settings: dict = field(default_factory=dict)
     step_us: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    estimator: dict | None = None
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.signals[name]
@@ -117,13 +126,17 @@ class SimulationResult:
 
     def summary(self) -> dict:
         """Settings and metrics as one flat, JSON-ready dictionary."""
-        return {**self.settings, **self.metrics.as_dict()}
+        out = {**self.settings, **self.metrics.as_dict()}
+        if self.estimator is not None:
+            out["estimator"] = dict(self.estimator)
+        return out
 
 
 def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
              vehicle: VehicleParams | None = None, sensors: SpeedSensors | None = None,
              seed: int | np.random.SeedSequence = 0, dt: float = DT, substep: float = 1e-4,
              v_stop: float = V_STOP, t_max: float | None = None,
+             observer=None,
              progress: Callable[[float, float], None] | None = None) -> SimulationResult:
     """Run one straight-line stop in closed loop.
 
@@ -149,6 +162,12 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
         Speed that ends the run [m/s] (default 0.5 m/s).
     t_max : float, optional
         Longest run [s]; default three times the bound's stop time plus 2 s.
+    observer : estimator, optional
+        A state and tyre estimator (such as
+        :class:`~dcee_abs.estimation.RegularizedParticleFilter`) run beside the
+        controller on the same measurements; its posterior mean, spread and
+        diagnostics are logged as ``est_*`` signals and summarised in
+        ``result.estimator``.
     progress : callable, optional
         Called as ``progress(t, U)`` every 100 periods with the time [s] and the
         body speed [m/s].
@@ -172,7 +191,7 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
     plant = SevenDofPlant(vehicle, road, substep=substep)
 
     seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    rng_sensors, _rng_estimator, rng_controller = (np.random.default_rng(s) for s in seq.spawn(3))
+    rng_sensors, rng_estimator, rng_controller = (np.random.default_rng(s) for s in seq.spawn(3))
     u_max = vehicle.brake_torque_max
     controller.reset(ControlContext(vehicle=vehicle, dt=dt, u_max=u_max, rng=rng_controller))
 
@@ -181,6 +200,8 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
     diag_fields = tuple(getattr(controller, "diagnostic_fields", ()))
     diag_log = {f"ctrl_{f}": np.empty(n_max) for f in diag_fields}
     step_us = np.empty(n_max)
+    est_log = _estimator_log(observer, n_max) if observer is not None else {}
+    est_us = np.empty(n_max)
 
     s = plant.initial_state(v0)
     u_prev = 0.0
@@ -191,6 +212,7 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
         t = k * dt
         out = plant.evaluate(t, s, u_prev)
         y = sensors.measure(s, rng_sensors)
+        front_surface = road.surfaces_at(t, *plant.road_positions(s))[0]
         truth = None
         if needs_truth:
             ds = out.dstate
@@ -202,7 +224,12 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
                                   omega_front=float(s[StateIndex.OMEGA_1]),
                                   kappa_front=float(out.kappa[0]), Fz_front=float(out.Fz[0]),
                                   Fx_front=float(out.Fx[0]),
-                                  surface_front=road.surfaces_at(t, *plant.road_positions(s))[0])
+                                  surface_front=front_surface)
+        if observer is not None:
+            t0 = time.perf_counter_ns()
+            post = observer.reset(y, rng_estimator) if k == 0 else observer.step(y, u_prev)
+            est_us[k] = (time.perf_counter_ns() - t0) * 1e-3
+            _record_estimate(est_log, k, post, observer.diagnostics)
         meas = Measurement(k=k, t=t, y=y, u_prev=u_prev, truth=truth)
         t0 = time.perf_counter_ns()
         u = controller.step(meas)
@@ -213,7 +240,7 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
                                f"returned torque {u!r} at t={t:.3f} s")
         u = min(max(u, 0.0), u_max)
 
-        _record(log, k, t, s, out, u, y)
+        _record(log, k, t, s, out, u, y, front_surface)
         diag = controller.diagnostics if diag_fields else {}
         for f in diag_fields:
             diag_log[f"ctrl_{f}"][k] = diag[f]
@@ -238,8 +265,10 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
 
     signals = {name: arr[:k].copy() for name, arr in log.items()}
     signals.update({name: arr[:k].copy() for name, arr in diag_log.items()})
+    signals.update({name: arr[:k].copy() for name, arr in est_log.items()})
     step_us = step_us[:k].copy()
     metrics = compute_metrics(signals, dt, v0, v_stop, stop_time, stop_distance, bound, step_us)
+    estimator = (estimator_metrics(signals, est_us[:k]) if observer is not None else None)
     settings = {
         "controller": getattr(controller, "name", type(controller).__name__),
         "surface": getattr(road, "name", str(road)),
@@ -251,11 +280,33 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
         "t_max_s": t_max,
         "R_m": vehicle.R,
     }
+    if observer is not None:
+        settings["observer"] = getattr(observer, "name", type(observer).__name__)
+        settings["particles"] = getattr(observer, "n", None)
     return SimulationResult(time=signals["time"], signals=signals, metrics=metrics, bound=bound,
-                            settings=settings, step_us=step_us)
+                            settings=settings, step_us=step_us, estimator=estimator)
 
 
-def _record(log, k, t, s, out, u, y):
+def _estimator_log(observer, n_max):
+    from .estimation.particles import FIELDS
+    names = [f"est_{f}" for f in FIELDS] + [f"est_std_{f}" for f in FIELDS]
+    names += [f"est_min_{f}" for f in FIELDS] + [f"est_max_{f}" for f in FIELDS]
+    names += [f"est_diag_{f}" for f in getattr(observer, "diagnostic_fields", ())]
+    return {name: np.empty(n_max) for name in names}
+
+
+def _record_estimate(est_log, k, post, diag):
+    from .estimation.particles import FIELDS
+    for i, f in enumerate(FIELDS):
+        est_log[f"est_{f}"][k] = post.mean[i]
+        est_log[f"est_std_{f}"][k] = post.std[i]
+        est_log[f"est_min_{f}"][k] = post.minimum[i]
+        est_log[f"est_max_{f}"][k] = post.maximum[i]
+    for name, value in diag.items():
+        est_log[f"est_diag_{name}"][k] = value
+
+
+def _record(log, k, t, s, out, u, y, surface):
     log["time"][k] = t
     log["x"][k] = s[StateIndex.X]
     log["U"][k] = s[StateIndex.U]
@@ -276,3 +327,7 @@ def _record(log, k, t, s, out, u, y):
     log["y_U"][k] = y[0]
     log["y_omega_front"][k] = y[1]
     log["y_omega_rear"][k] = y[2]
+    log["surface_B"][k] = surface.B
+    log["surface_C"][k] = surface.C
+    log["surface_D"][k] = surface.D
+    log["surface_E"][k] = surface.E

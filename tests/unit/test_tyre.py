@@ -54,3 +54,15 @@ def test_slip_ratio_free_rolling_locked_and_floor():
     assert slip_ratio(0.0, 0.1, R) == pytest.approx(-0.1 / 0.5)
     assert np.isfinite(slip_ratio(0.0, 0.0, R))
     assert braking_slip(-0.15) == 0.15
+
+
+@pytest.mark.parametrize("surface", PRESETS.values(), ids=PRESETS)
+def test_slope_matches_finite_differences(surface):
+    from dcee_abs.road import magic_formula_slope
+    k = np.linspace(-0.6, 0.2, 81)
+    h = 1e-6
+    fd = (surface.mu(k + h) - surface.mu(k - h)) / (2 * h)
+    exact = magic_formula_slope(k, *surface.coefficients)
+    assert np.allclose(exact, fd, rtol=1e-6, atol=1e-6)
+    assert magic_formula_slope(surface.optimal_slip, *surface.coefficients) == \
+        pytest.approx(0.0, abs=1e-6)

@@ -64,10 +64,26 @@ def slip_ratio(omega: ArrayLike, U: ArrayLike, R: float,
     numpy.ndarray
         Slip ratio [-], negative under braking.
     """
-    U = np.asarray(U, dtype=float)
-    return (np.multiply(omega, R) - U) / np.maximum(U, u_floor)
+    return np.divide(np.subtract(np.multiply(omega, R), U), np.maximum(U, u_floor))
 
 
 def braking_slip(kappa: ArrayLike) -> np.ndarray:
     """Positive braking slip ``lam = -kappa`` of the ABS literature [-]."""
     return -np.asarray(kappa, dtype=float)
+
+
+def magic_formula_slope(kappa: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike,
+                        E: ArrayLike) -> np.ndarray:
+    """Derivative of the Magic Formula, d(mu)/d(kappa) of eq. (8) [-].
+
+    With ``x = B kappa - E (B kappa - arctan(B kappa))``::
+
+        d mu / d kappa = D C cos(C arctan x) / (1 + x^2) * B (1 - E + E / (1 + (B kappa)^2))
+
+    Used by the estimator's semi-implicit wheel update; same broadcasting as
+    :func:`magic_formula`.
+    """
+    bk = np.multiply(B, kappa)
+    x = bk - np.multiply(E, bk - np.arctan(bk))
+    dx = np.multiply(B, 1.0 - np.asarray(E) + np.divide(E, 1.0 + bk * bk))
+    return np.multiply(np.multiply(D, C), np.cos(np.multiply(C, np.arctan(x)))) / (1.0 + x * x) * dx

@@ -34,10 +34,8 @@ Modelling decisions (also in ``docs/decisions.md``):
   the ground speed of the body at the patch; with it the energy balance closes
   exactly.
 * Brakes: only the front wheels, ``T_1 = T_2 = -u`` in eq. (6) for a brake
-  torque magnitude ``u >= 0`` per wheel.  A brake cannot drive a wheel
-  backwards: the torque is ``-u * clip(omega / omega_eps, -1, 1)`` with
-  ``omega_eps = 1 rad/s`` (a locked wheel creeps at under 0.2 m/s, and the
-  stuck-brake mode stays slower than the 0.1 ms RK4 step at full torque).
+  torque magnitude ``u >= 0`` per wheel; a brake never reverses a wheel
+  (:mod:`~dcee_abs.vehicle.brake`).
 * No aerodynamic drag, rolling resistance or engine braking: a free-rolling car
   keeps its speed, and all deceleration comes from the front tyres.
 """
@@ -52,10 +50,8 @@ import numpy as np
 
 from ..road.schedule import Road
 from ..road.tyre import U_FLOOR, magic_formula, slip_ratio
+from .brake import brake_torque
 from .params import VehicleParams
-
-#: Brake torque regularisation near zero wheel speed [rad/s].
-OMEGA_EPS = 1.0
 
 
 class StateIndex(IntEnum):
@@ -142,6 +138,8 @@ class SevenDofPlant:
         self._c = np.array([v.c_f, v.c_f, v.c_r, v.c_r])
         nf, nr = v.static_axle_loads
         self._N0 = np.array([nf, nf, nr, nr]) / 2.0
+        self._corners = tuple(zip(self._x.tolist(), self._N0.tolist(), self._k.tolist(),
+                                  self._c.tolist()))
         # Mass matrix of eqs. (1)-(3) in (dU/dt, dW/dt, dq/dt), inverted once.
         I_O = v.I_yy + v.m * (v.x_G ** 2 + v.z_G ** 2)
         M = np.array([[v.m, 0.0, v.m * v.z_G],
@@ -170,14 +168,14 @@ class SevenDofPlant:
 
     def _coefficients(self, t: float, X: float, phi: float) -> tuple[np.ndarray, np.ndarray]:
         front, rear = self.road.surfaces_at(t, *self._road_positions(X, phi))
-        key = (front, rear)
+        key = (id(front), id(rear))     # the cache holds the surfaces, so ids stay unique
         cached = self._surface_cache.get(key)
-        if cached is None:
+        if cached is None or cached[2] is not front or cached[3] is not rear:
             coeffs = np.array([front.coefficients, front.coefficients,
                                rear.coefficients, rear.coefficients]).T.copy()
             peaks = np.array([front.peak_friction] * 2 + [rear.peak_friction] * 2)
-            cached = self._surface_cache[key] = (coeffs, peaks)
-        return cached
+            cached = self._surface_cache[key] = (coeffs, peaks, front, rear)
+        return cached[0], cached[1]
 
     # ------------------------------------------------------------- dynamics
     def evaluate(self, t: float, s: np.ndarray, u: float) -> PlantOutputs:
@@ -192,46 +190,64 @@ class SevenDofPlant:
         u : float
             Brake torque magnitude on each front wheel [N m], ``u >= 0``.
         """
+        return PlantOutputs(*self._evaluate(t, s, u))
+
+    def _evaluate(self, t, s, u):
         v = self.vehicle
         X, Z, phi, U, W, q = s[:6].tolist()
         omega = s[6:10]
         cp, sp = math.cos(phi), math.sin(phi)
-        x = self._x
+        R = v.R
 
-        # Earth-frame kinematics of O and of the corner points (x_j, 0).
+        # Earth-frame kinematics of O, of the corner points (x_j, 0) and of the
+        # contact patches on the road below them (plain floats: this is the hot path).
         Xdot = U * cp + W * sp
         Zdot = -U * sp + W * cp
-        delta = Z - x * sp                              # suspension deflection
-        delta_dot = Zdot - (q * cp) * x
-        # Contact patches: on the road below the corner points, in body axes.
-        rx = x + delta * sp
-        rz = delta * -cp
-        V = (Xdot - q * delta) - (q * sp) * x           # ground speed of the body there
-
-        # Suspension forces, eqs. (4)-(5), on top of the static share.
-        Fz = np.maximum(self._N0 + self._k * delta + self._c * delta_dot, 0.0)
+        delta, delta_dot, V, Fz = [], [], [], []
+        for x, N0, k, c in self._corners:
+            d = Z - x * sp                              # suspension deflection
+            dd = Zdot - q * cp * x
+            delta.append(d)
+            delta_dot.append(dd)
+            V.append(Xdot - q * d - q * sp * x)         # ground speed of the body at the patch
+            # Suspension force, eqs. (4)-(5), on top of the static share.
+            Fz.append(max(N0 + k * d + c * dd, 0.0))
 
         # Tyre forces, eqs. (7)-(9).
         (B, C, D, E), mu_peak = self._coefficients(t, X, phi)
-        kappa = slip_ratio(omega, V, v.R, self.u_floor)
+        V_arr = np.array(V)
+        kappa = slip_ratio(omega, V_arr, R, self.u_floor)
         mu = magic_formula(kappa, B, C, D, E)
-        Fx = mu * Fz
+        Fz_arr = np.array(Fz)
+        Fx_arr = mu * Fz_arr
+        Fx = Fx_arr.tolist()
 
         # Wheel spin, eq. (6): front brakes only, a brake never reverses a wheel.
-        w1, w2 = float(omega[0]), float(omega[1])
-        brake1 = u * min(max(w1 / OMEGA_EPS, -1.0), 1.0)
-        brake2 = u * min(max(w2 / OMEGA_EPS, -1.0), 1.0)
-        torque = np.array([-brake1, -brake2, 0.0, 0.0])
-        omega_dot = (torque - v.R * Fx) * (1.0 / v.I_w)
+        brakes = brake_torque(u, omega[:2])
+        torque = np.zeros(4)
+        torque[:2] = -brakes
+        omega_dot = (torque - R * Fx_arr) * (1.0 / v.I_w)
 
-        # Road forces (along, normal to the road) resolved in body axes.
-        Fx_j_body = Fx * cp + Fz * sp
-        Fz_j_body = Fx * sp - Fz * cp
+        # Road forces (along, normal to the road) on the body at the patches, in body
+        # axes, and their moment about O.
         mg = v.m * v.g
-        sum_Fx = float(Fx_j_body.sum()) - mg * sp
-        sum_Fz = float(Fz_j_body.sum()) + mg * cp
-        sum_My = (float(np.dot(rz, Fx_j_body) - np.dot(rx, Fz_j_body))
-                  + v.z_G * (-mg * sp) - v.x_G * mg * cp)
+        sum_Fx = -mg * sp
+        sum_Fz = mg * cp
+        sum_My = v.z_G * (-mg * sp) - v.x_G * mg * cp
+        P_diss = float(np.dot(brakes, omega[:2]))
+        omega_l = omega.tolist()
+        for j, (x, _, _, c) in enumerate(self._corners):
+            fx_b = Fx[j] * cp + Fz[j] * sp
+            fz_b = Fx[j] * sp - Fz[j] * cp
+            sum_Fx += fx_b
+            sum_Fz += fz_b
+            rx = x + delta[j] * sp
+            rz = -delta[j] * cp
+            sum_My += rz * fx_b - rx * fz_b
+            # Power dissipated: tyre slip and dampers (brakes added above), all >= 0.
+            P_diss += Fx[j] * (R * omega_l[j] - V[j])
+            if Fz[j] > 0.0:
+                P_diss += c * delta_dot[j] * delta_dot[j]
 
         # Eqs. (1)-(3): the body-axis Newton-Euler equations about O.
         m, xG, zG = v.m, v.x_G, v.z_G
@@ -243,22 +259,15 @@ class SevenDofPlant:
         Wdot = Mi[3] * r1 + Mi[4] * r2 + Mi[5] * r3
         qdot = Mi[6] * r1 + Mi[7] * r2 + Mi[8] * r3
 
-        # Power dissipated: tyre slip, brakes, dampers (all >= 0).
-        damper = self._c * delta_dot
-        P_diss = (float(np.dot(Fx, v.R * omega - V))
-                  + brake1 * w1 + brake2 * w2
-                  + float(np.dot(np.where(Fz > 0.0, damper, 0.0), delta_dot)))
-
         ds = np.empty(N_STATES)
         ds[:6] = (Xdot, Zdot, q, Udot, Wdot, qdot)
         ds[6:10] = omega_dot
         ds[10] = P_diss
-        return PlantOutputs(V=V, kappa=kappa, mu=mu, Fz=Fz, Fx=Fx, mu_peak=mu_peak,
-                            torque=torque, dstate=ds)
+        return V_arr, kappa, mu, Fz_arr, Fx_arr, mu_peak, torque, ds
 
     def derivative(self, t: float, s: np.ndarray, u: float) -> np.ndarray:
         """Time derivative of the state [per s]."""
-        return self.evaluate(t, s, u).dstate
+        return self._evaluate(t, s, u)[-1]
 
     def step(self, t: float, s: np.ndarray, u: float, dt: float) -> np.ndarray:
         """Advance the state by ``dt`` [s] with torque ``u`` [N m] held constant.

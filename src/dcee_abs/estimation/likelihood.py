@@ -1,0 +1,51 @@
+"""Gaussian measurement likelihood with the sensor covariance (eq. 10, Section V).
+
+``y = x + V``, ``V ~ N(0, diag(0.2, 0.5, 0.5))``.  Missing or non-finite
+components of a measurement are left out of the product; a measurement with
+none left is not used at all.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..sensors import PAPER_NOISE_VARIANCE
+
+
+@dataclass(frozen=True)
+class GaussianLikelihood:
+    """Independent Gaussian noise on ``[U, omega_f, omega_r]``.
+
+    Parameters
+    ----------
+    variance : tuple of 3 floats
+        Noise variances [m^2/s^2, rad^2/s^2, rad^2/s^2].
+    """
+
+    variance: tuple[float, float, float] = PAPER_NOISE_VARIANCE
+
+    def usable(self, y: np.ndarray) -> np.ndarray:
+        """Mask of the finite components of ``y``."""
+        return np.isfinite(np.asarray(y, dtype=float))
+
+    def log_likelihood(self, states: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """``log p(y | x_i)`` up to a constant, per particle.
+
+        Parameters
+        ----------
+        states : ndarray (n, 3)
+            Particle states ``[U, omega_f, omega_r]``.
+        y : ndarray (3,)
+            Measurement; non-finite components are skipped.
+
+        Returns
+        -------
+        ndarray (n,)
+        """
+        y = np.asarray(y, dtype=float)
+        ok = self.usable(y)
+        inv_var = np.where(ok, 1.0 / np.asarray(self.variance), 0.0)
+        resid = states - np.where(ok, y, 0.0)
+        return -0.5 * (resid * resid) @ inv_var

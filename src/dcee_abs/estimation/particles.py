@@ -1,0 +1,111 @@
+"""The particle set: an ``(n, 7)`` array of augmented states and their log-weights.
+
+Each row is ``chi = [U, omega_f, omega_r, B, C, D, E]`` (Section III): body speed
+[m/s], front and rear wheel spin [rad/s] and the four Magic Formula coefficients
+[-].  The particle axis is first and the array is kept C-contiguous.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Names of the columns of a particle array.
+FIELDS = ("U", "omega_f", "omega_r", "B", "C", "D", "E")
+#: Column of each field.
+COL = {name: i for i, name in enumerate(FIELDS)}
+#: Columns of the vehicle state and of the tyre parameters.
+STATE = slice(0, 3)
+PARAMS = slice(3, 7)
+N_X = len(FIELDS)
+
+
+@dataclass
+class ParticleSet:
+    """Particles and their log-weights.
+
+    Attributes
+    ----------
+    values : ndarray (n, 7)
+        Augmented states, one row per particle (see :data:`FIELDS`).
+    log_weights : ndarray (n,)
+        Unnormalised log-weights.
+    """
+
+    values: np.ndarray
+    log_weights: np.ndarray
+
+    def __post_init__(self):
+        self.values = np.ascontiguousarray(self.values, dtype=float)
+        self.log_weights = np.asarray(self.log_weights, dtype=float)
+        if self.values.ndim != 2 or self.values.shape[1] != N_X:
+            raise ValueError(f"particle values must be (n, {N_X}), got {self.values.shape}")
+        if self.log_weights.shape != (self.values.shape[0],):
+            raise ValueError("one log-weight per particle")
+
+    @classmethod
+    def uniform(cls, values: np.ndarray) -> "ParticleSet":
+        """Equally weighted particles."""
+        return cls(values, np.zeros(len(values)))
+
+    @property
+    def n(self) -> int:
+        return self.values.shape[0]
+
+    def field(self, name: str) -> np.ndarray:
+        """One column by name (a view), e.g. ``field("D")``."""
+        return self.values[:, COL[name]]
+
+    @property
+    def weights(self) -> np.ndarray:
+        """Normalised weights ``W_i`` (sum to one)."""
+        return np.exp(self.log_weights - logsumexp(self.log_weights))
+
+    def normalise(self) -> None:
+        """Shift the log-weights so that the weights sum to one."""
+        self.log_weights -= logsumexp(self.log_weights)
+
+    def n_eff(self) -> float:
+        """Effective sample size, eq. (18): ``1 / sum W_i^2``."""
+        return effective_sample_size(self.weights)
+
+    def mean(self) -> np.ndarray:
+        """Weighted mean, eq. (17), (7,)."""
+        return self.weights @ self.values
+
+    def covariance(self) -> np.ndarray:
+        """Weighted covariance of eq. (22), (7, 7)."""
+        return weighted_covariance(self.values, self.weights)
+
+
+def logsumexp(log_w: np.ndarray) -> float:
+    """``log sum exp(log_w)``, stable; ``-inf`` when every entry is ``-inf``."""
+    m = float(np.max(log_w))
+    if not np.isfinite(m):
+        return m
+    return m + float(np.log(np.sum(np.exp(log_w - m))))
+
+
+def effective_sample_size(weights: np.ndarray) -> float:
+    """``N_eff = 1 / sum w_i^2`` of normalised weights, eq. (18)."""
+    return float(1.0 / np.dot(weights, weights))
+
+
+def weighted_covariance(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Weighted covariance of eq. (22).
+
+    ``S = n/(n-1) * (1 / sum W) * sum_i W_i (chi_i - mu)(chi_i - mu)^T`` with
+    ``mu`` the weighted mean.
+
+    Parameters
+    ----------
+    values : ndarray (n, d)
+    weights : ndarray (n,)
+        Non-negative weights (normalised or not).
+    """
+    n = values.shape[0]
+    w = weights / weights.sum()
+    mu = w @ values
+    dev = values - mu
+    return (n / (n - 1)) * (dev.T * w) @ dev

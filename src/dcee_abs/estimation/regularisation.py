@@ -1,0 +1,61 @@
+"""Regularisation: Gaussian-kernel jitter of the resampled particles, eqs. (20)-(22).
+
+``chi* = chi + h_opt D_k eps``, ``eps ~ N(0, I)``, ``h_opt = A n^(-1/(n_x+4))``,
+``A = (4/(n_x+2))^(1/(n_x+4))`` and ``D_k D_k^T = S_k``, the weighted covariance
+(eq. 22).  ``D_k`` must be the *lower* Cholesky factor: with the upper factor
+``U`` (``S = U^T U``) the jitter's covariance would be ``U U^T``, not ``S``,
+which matters here because the seven components differ in scale by orders of
+magnitude.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def bandwidth(n: int, n_x: int) -> float:
+    """Optimal Gaussian-kernel bandwidth ``h_opt = A n^(-1/(n_x+4))``, eq. (21)."""
+    A = (4.0 / (n_x + 2.0)) ** (1.0 / (n_x + 4.0))
+    return A * n ** (-1.0 / (n_x + 4.0))
+
+
+def lower_factor(S: np.ndarray) -> np.ndarray:
+    """Lower-triangular ``D`` with ``D D^T = S``, robust to a near-singular ``S``.
+
+    A tiny ridge, relative to each component's own variance, is added when the
+    plain factorisation fails (a collapsed component).
+    """
+    try:
+        return np.linalg.cholesky(S)
+    except np.linalg.LinAlgError:
+        scale = np.maximum(np.diag(S), 1e-300)
+        for ridge in (1e-12, 1e-9, 1e-6, 1e-3):
+            try:
+                return np.linalg.cholesky(S + np.diag(ridge * scale))
+            except np.linalg.LinAlgError:
+                continue
+        return np.diag(np.sqrt(scale))
+
+
+@dataclass(frozen=True)
+class GaussianKernelRegulariser:
+    """Proposes jittered particles ``chi + h_opt D eps`` (eq. 20).
+
+    Parameters
+    ----------
+    scale : float
+        Multiplies ``h_opt`` (1 is the paper's).
+    """
+
+    scale: float = 1.0
+
+    def regularise(self, values: np.ndarray, S: np.ndarray,
+                   rng: np.random.Generator) -> np.ndarray:
+        """Jittered copies of ``values`` ``(n, d)`` with covariance ``(scale h_opt)^2 S``."""
+        n, d = values.shape
+        h = self.scale * bandwidth(n, d)
+        D = lower_factor(S)
+        eps = rng.standard_normal((n, d))
+        return values + h * (eps @ D.T)

@@ -1,0 +1,111 @@
+"""Retrogressive resampling (Algorithm 2) and its triggers.
+
+At each new measurement, before the update, a trigger looks at the filter; when
+it fires, the parameter particles go back to prior draws and the weights to
+uniform, while the state particles are kept.  This lets the filter re-learn the
+tyre after a step change of the road, which an impoverished particle set cannot.
+
+* :class:`PeakForceUncertaintyTrigger` is the paper's: it fires when the
+  uncertainty of the predicted front tyre force tracking error ``P_{k+1|k}``
+  reaches its first value ``P_0`` (the uncertainty of the prior).
+* :class:`InnovationTrigger` is an addition: it fires when the measurements stop
+  agreeing with the predicted ones (a windowed normalised-innovation test).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.stats import chi2
+
+from .particles import weighted_covariance
+
+
+@dataclass
+class PeakForceUncertaintyTrigger:
+    """Alg. 2: fire when ``max P_{k+1|k} >= P_0``, ``P_0`` the first value seen.
+
+    Parameters
+    ----------
+    refractory_steps : int
+        Steps after a reset during which it cannot fire again (0: the paper's).
+    """
+
+    refractory_steps: int = 0
+    P0: float | None = field(default=None, init=False)
+    _quiet: int = field(default=0, init=False)
+
+    name = "peak-force"
+
+    def reset(self) -> None:
+        self.P0 = None
+        self._quiet = 0
+
+    def fires(self, P: float, **_) -> bool:
+        """Whether to reset, given the predicted tracking-error variance ``P`` [N^2]."""
+        if self.P0 is None:
+            self.P0 = P
+            return False
+        if self._quiet > 0:
+            self._quiet -= 1
+            return False
+        if P >= self.P0:
+            self._quiet = self.refractory_steps
+            return True
+        return False
+
+
+@dataclass
+class InnovationTrigger:
+    """Fire when the windowed normalised innovation squared is too large.
+
+    ``NIS_k = nu^T (P_y + R)^-1 nu`` with ``nu = y - E[x_pred]`` and ``P_y`` the
+    predicted state covariance; the sum over ``window`` steps is compared with the
+    ``1 - alpha`` quantile of chi-square with ``3 window`` degrees of freedom.
+
+    Parameters
+    ----------
+    window : int
+        Steps summed.
+    alpha : float
+        False-alarm probability per test.
+    refractory_steps : int
+        Steps after a reset during which it cannot fire.
+    """
+
+    window: int = 20
+    alpha: float = 1e-4
+    refractory_steps: int = 100
+    _nis: deque = field(default_factory=deque, init=False)
+    _quiet: int = field(default=0, init=False)
+
+    name = "innovation"
+
+    def reset(self) -> None:
+        self._nis = deque()
+        self._quiet = self.refractory_steps
+
+    def fires(self, P: float, *, states: np.ndarray, weights: np.ndarray, y: np.ndarray,
+              variance: np.ndarray, **_) -> bool:
+        ok = np.isfinite(y)
+        if not ok.any():
+            return False
+        cov = weighted_covariance(states, weights)[np.ix_(ok, ok)] + np.diag(variance[ok])
+        nu = y[ok] - weights @ states[:, ok]
+        self._nis.append(float(nu @ np.linalg.solve(cov, nu)) / ok.sum() * 3.0)
+        if len(self._nis) > self.window:
+            self._nis.popleft()
+        if self._quiet > 0:
+            self._quiet -= 1
+            return False
+        if len(self._nis) == self.window and sum(self._nis) > chi2.ppf(1 - self.alpha,
+                                                                        3 * self.window):
+            self._nis.clear()
+            self._quiet = self.refractory_steps
+            return True
+        return False
+
+
+TRIGGERS = {cls.name: cls for cls in (PeakForceUncertaintyTrigger, InnovationTrigger)}

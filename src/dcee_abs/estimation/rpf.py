@@ -1,0 +1,219 @@
+"""The Regularized Particle Filter with MCMC move step (Algorithm 1) and
+retrogressive resampling (Algorithm 2), assembled from replaceable parts.
+
+Each :meth:`RegularizedParticleFilter.step` takes one measurement ``y_k`` and
+the torque ``u_{k-1}`` applied since the last one:
+
+0. predict the particles with ``u_{k-1}`` (eq. 10-11) and form the predicted
+   uncertainty ``P`` of the front force tracking error (or take it from the
+   controller, as DCEE does);
+1. retrogressive resampling (Alg. 2): if the trigger fires, the parameters go
+   back to prior draws and the weights to uniform;
+2. weight by the likelihood of ``y_k`` (eq. 16); a missing or non-finite
+   measurement is skipped and counted;
+3. ``N_eff`` (eq. 18) against ``K_o n`` (eq. 19);
+4. only if resampling: the weighted covariance ``S`` (eq. 22), resample
+   (stratified), regularise (eq. 20) and accept each jitter by
+   Metropolis-Hastings on the likelihood, inside the physical set.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..vehicle.params import VehicleParams
+from .likelihood import GaussianLikelihood
+from .mcmc import MetropolisHastingsMove
+from .model import DoubleCornerModel
+from .particles import COL, FIELDS, ParticleSet, weighted_covariance
+from .prior import UniformPrior, physical
+from .regularisation import GaussianKernelRegulariser
+from .resampling import StratifiedResampler
+from .retrogressive import PeakForceUncertaintyTrigger
+from .threshold import AdaptiveThreshold
+
+
+@dataclass(frozen=True)
+class Posterior:
+    """The filter's belief after a step.
+
+    Attributes
+    ----------
+    mean, std : ndarray (7,)
+        Weighted mean and standard deviation of ``[U, omega_f, omega_r, B, C, D, E]``.
+    minimum, maximum : ndarray (7,)
+        Smallest and largest particle value of each field.
+    n_eff : float
+        Effective sample size after the update.
+    particles : ParticleSet
+        The particles themselves (the filter's own array: do not modify).
+    """
+
+    mean: np.ndarray
+    std: np.ndarray
+    minimum: np.ndarray
+    maximum: np.ndarray
+    n_eff: float
+    particles: ParticleSet
+
+    def __getitem__(self, name: str) -> float:
+        return float(self.mean[COL[name]])
+
+
+class RegularizedParticleFilter:
+    """Joint estimation of ``[U, omega_f, omega_r]`` and ``[B, C, D, E]``.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams
+        The filter's model of the car.
+    n : int
+        Number of particles.
+    dt : float
+        Control period [s].
+    model, prior, likelihood, resampler, threshold, regulariser, move
+        The parts; defaults are the paper's.
+    trigger : object or None
+        Retrogressive-resampling trigger (default: the paper's); None switches
+        retrogressive resampling off.
+    """
+
+    name = "rpf"
+    diagnostic_fields = ("n_eff", "K_o", "resampled", "acceptance", "P", "reset", "resets",
+                         "missing")
+
+    def __init__(self, vehicle: VehicleParams | None = None, n: int = 1000, *, dt: float = 1e-3,
+                 model: DoubleCornerModel | None = None, prior: UniformPrior | None = None,
+                 likelihood: GaussianLikelihood | None = None, resampler=None, threshold=None,
+                 regulariser=None, move=None, trigger="default") -> None:
+        if int(n) != n or n < 2:
+            raise ValueError(f"particle count n={n!r} must be an integer >= 2")
+        vehicle = vehicle or VehicleParams()
+        self.n = int(n)
+        self.model = model or DoubleCornerModel(vehicle, dt=dt)
+        self.prior = prior or UniformPrior()
+        self.likelihood = likelihood or GaussianLikelihood()
+        self.resampler = resampler or StratifiedResampler()
+        self.threshold = threshold or AdaptiveThreshold()
+        self.regulariser = regulariser or GaussianKernelRegulariser()
+        self.move = move or MetropolisHastingsMove()
+        self.trigger = PeakForceUncertaintyTrigger() if trigger == "default" else trigger
+        self.particles: ParticleSet | None = None
+        self._rng: np.random.Generator | None = None
+        self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
+        self._resets = 0
+        self._missing = 0
+
+    @property
+    def diagnostics(self) -> dict[str, float]:
+        """Last step's record: ``n_eff``, ``K_o``, ``resampled`` (0/1), ``acceptance``
+        (MH acceptance rate, NaN-free: 0 when no move), ``P`` [N^2], ``reset`` (0/1),
+        cumulative ``resets`` and ``missing`` measurements."""
+        return self._diag
+
+    # ------------------------------------------------------------------ run
+    def reset(self, y0: np.ndarray, rng: np.random.Generator) -> Posterior:
+        """Draw the prior around the first measurement and weight it by ``y0``."""
+        self._rng = rng
+        self._resets = 0
+        self._missing = 0
+        if self.trigger is not None:
+            self.trigger.reset()
+        y0 = np.asarray(y0, dtype=float)
+        if not np.all(np.isfinite(y0)):
+            raise ValueError(f"the first measurement must be finite to centre the prior: {y0}")
+        self.particles = ParticleSet.uniform(self.prior.sample(y0, self.n, rng))
+        return self._update(y0, P=float("nan"), reset=False)
+
+    def step(self, y: np.ndarray, u_prev: float, P: float | None = None) -> Posterior:
+        """One measurement ``y`` = [U, omega_f, omega_r] after torque ``u_prev`` [N m].
+
+        Parameters
+        ----------
+        y : ndarray (3,)
+            Measurement; missing (NaN) components are not used.
+        u_prev : float
+            Brake torque per front wheel applied since the last step [N m].
+        P : float, optional
+            Predicted force-tracking-error variance ``P_{k|k-1}`` [N^2] for the
+            retrogressive trigger; computed from the particles when not given.
+        """
+        ps = self.particles
+        ps.values = self.model.predict(ps.values, u_prev)
+        if P is None:
+            P = self.tracking_error_variance(ps.values, ps.weights)
+        reset = False
+        if self.trigger is not None and self.trigger.fires(
+                P, states=ps.values[:, :3], weights=ps.weights, y=np.asarray(y, dtype=float),
+                variance=np.asarray(self.likelihood.variance)):
+            ps.values[:, 3:] = self.prior.sample_params(self.n, self._rng)
+            ps.log_weights[:] = 0.0
+            self._resets += 1
+            reset = True
+        return self._update(np.asarray(y, dtype=float), P=P, reset=reset)
+
+    def tracking_error_variance(self, values: np.ndarray, weights: np.ndarray) -> float:
+        """Weighted ``Var(F - F*)`` of the particles' front force and peak [N^2]."""
+        F, F_star = self.model.braking_force_and_peak(values)
+        e = F - F_star
+        m = weights @ e
+        return float(weights @ (e - m) ** 2)
+
+    # -------------------------------------------------------------- update
+    def _update(self, y: np.ndarray, P: float, reset: bool) -> Posterior:
+        ps = self.particles
+        usable = self.likelihood.usable(y)
+        resampled, acceptance = False, 0.0
+        if usable.any():
+            loglik = self.likelihood.log_likelihood(ps.values[:, :3], y)
+            loglik[~np.isfinite(loglik)] = -np.inf
+            ps.log_weights += loglik
+            if not np.isfinite(ps.log_weights).any():   # every particle impossible
+                ps.log_weights[:] = 0.0
+            ps.normalise()
+            w = ps.weights
+            n_eff = 1.0 / float(w @ w)
+            K_o = self.threshold.gain(float(w @ ps.values[:, COL["D"]]))
+            if n_eff <= K_o * self.n:
+                acceptance = self._resample_move(y, w)
+                resampled = True
+        else:
+            self._missing += 1
+            w = ps.weights
+            K_o = self.threshold.gain(float(w @ ps.values[:, COL["D"]]))
+        post = self.posterior()
+        self._diag = {"n_eff": post.n_eff, "K_o": K_o, "resampled": float(resampled),
+                      "acceptance": acceptance, "P": 0.0 if P != P else P,
+                      "reset": float(reset), "resets": float(self._resets),
+                      "missing": float(self._missing)}
+        return post
+
+    def _resample_move(self, y: np.ndarray, w: np.ndarray) -> float:
+        ps = self.particles
+        S = weighted_covariance(ps.values, w)
+        idx = self.resampler.resample(w, self._rng)
+        values = np.ascontiguousarray(ps.values[idx])
+        proposals = self.regulariser.regularise(values, S, self._rng)
+
+        def log_target(x):
+            return self.likelihood.log_likelihood(x[:, :3], y)
+
+        values, accepted = self.move.move(values, proposals, log_target, self._rng,
+                                          allowed=physical)
+        ps.values = values
+        ps.log_weights = np.zeros(self.n)
+        return float(accepted.mean())
+
+    def posterior(self) -> Posterior:
+        """The current belief (mean, spread, extremes, N_eff, particles)."""
+        ps = self.particles
+        w = ps.weights
+        mean = w @ ps.values
+        var = np.maximum(w @ (ps.values - mean) ** 2, 0.0)
+        return Posterior(mean=mean, std=np.sqrt(var), minimum=ps.values.min(axis=0),
+                         maximum=ps.values.max(axis=0), n_eff=1.0 / float(w @ w), particles=ps)
+
+
+__all__ = ["RegularizedParticleFilter", "Posterior", "FIELDS"]
