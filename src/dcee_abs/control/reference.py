@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import ClassVar
 
 from .base import ControlContext, Measurement
@@ -16,20 +17,31 @@ class OracleController:
     true slip, speed, acceleration and tyre force.  It tells what this plant
     allows any ABS to reach; it is not a fair competitor.
 
+    A dither (a sine on the slip reference, toward higher slip and back) can be
+    added to excite the tyre for estimator studies; it costs braking.
+
     Parameters
     ----------
     c : float
         Slip convergence rate [1/s] (default 500, as the baselines).
+    dither : float
+        Amplitude of the slip dither [-] (default 0: none).
+    dither_hz : float
+        Its frequency [Hz].
     """
 
     name: ClassVar[str] = "oracle"
     needs_truth: ClassVar[bool] = True
     diagnostic_fields: ClassVar[tuple[str, ...]] = ("kappa_ref",)
 
-    def __init__(self, c: float = C_SLIP) -> None:
+    def __init__(self, c: float = C_SLIP, dither: float = 0.0, dither_hz: float = 10.0) -> None:
         if not c > 0:
             raise ValueError(f"slip gain c={c!r} must be > 0")
+        if not 0 <= dither < 0.5 or not dither_hz > 0:
+            raise ValueError(f"dither {dither!r} must be in [0, 0.5) and dither_hz > 0")
         self.c = c
+        self.dither = dither
+        self.dither_hz = dither_hz
         self._diag = {"kappa_ref": 0.0}
         self._ctx: ControlContext | None = None
 
@@ -46,6 +58,8 @@ class OracleController:
         if truth is None:
             raise RuntimeError("the oracle needs the truth: run it through simulate()")
         kappa_ref = truth.surface_front.optimal_slip
+        if self.dither:
+            kappa_ref -= self.dither * math.sin(2 * math.pi * self.dither_hz * measurement.t)
         self._diag = {"kappa_ref": kappa_ref}
         return slip_tracking_torque(truth.kappa_front, kappa_ref, truth.V_front, truth.dV_front,
                                     truth.Fx_front, self._ctx.vehicle, self.c)

@@ -17,10 +17,14 @@ loads; with ``mu_f, mu_r`` the friction coefficients the total force solves::
 (front axle load ``(m g |b| - h F_X) / L``; ``F_X < 0`` braking loads the front).
 
 Integration: the wheel mode is stiff at low speed and for stiff particles
-(``B C D`` up to 54), so explicit Euler at 1 ms is unstable.  Each sub-step is
-linearly implicit in the wheel spins (the tyre force is linearised in omega
-with the analytic Magic Formula slope) and explicit in U, which is stable for
-any step and costs one slope evaluation.
+(``B C D`` up to 54): its time constant is
+``tau = I_w max(U, U_floor) / (R^2 B C D F_z)``, 1.1 ms at 20 m/s but 0.03 ms at
+0.5 m/s, so explicit Euler at 1 ms blows up.  Each sub-step is linearly
+implicit in the wheel spins (the tyre force linearised in omega with the
+analytic Magic Formula slope; stable for any step where the slope is
+positive) and explicit in U.  Past the friction peak the linearisation
+overshoots, so the number of sub-steps follows the stiffest particle: enough
+for ``h <= tau_min`` (at least ``substeps``, at most ``max_substeps``).
 """
 
 from __future__ import annotations
@@ -67,19 +71,30 @@ class DoubleCornerModel:
     dt : float
         Control period [s].
     substeps : int
-        Linearly implicit sub-steps per period.
+        Fewest linearly implicit sub-steps per period.
+    max_substeps : int
+        Most sub-steps per period (reached only near standstill).
     u_floor : float
         Floor of the slip denominator [m/s].
     """
 
     vehicle: VehicleParams
     dt: float = 1e-3
-    substeps: int = 2
+    substeps: int = 1
+    max_substeps: int = 40
     u_floor: float = U_FLOOR
 
     def __post_init__(self):
         if self.substeps < 1:
             raise ValueError(f"substeps={self.substeps!r} must be >= 1")
+
+    def substeps_for(self, U, B, C, D) -> int:
+        """Sub-steps that resolve the stiffest particle's wheel mode (see module doc)."""
+        v = self.vehicle
+        stiff = float(np.max(B * C * D / np.maximum(U, self.u_floor)))
+        Fz_max = v.m * v.g / 2.0        # a front tyre carrying all of its axle's share and more
+        tau_min = v.I_w / (v.R ** 2 * stiff * Fz_max)
+        return int(min(max(self.substeps, np.ceil(self.dt / tau_min)), self.max_substeps))
 
     def forces(self, U, omega_f, omega_r, B, C, D, E) -> AxleForces:
         """Tyre forces and loads of each particle (all arguments ``(n,)``)."""
@@ -99,7 +114,8 @@ class DoubleCornerModel:
         dFx_r = magic_formula_slope(kappa_r, B, C, D, E) * Fz_r * (v.R * inv_d)
         return AxleForces(kappa_f, kappa_r, Fz_f, Fz_r, mu_f * Fz_f, mu_r * Fz_r, dFx_f, dFx_r)
 
-    def predict(self, values: np.ndarray, u: float) -> np.ndarray:
+    def predict(self, values: np.ndarray, u: float,
+                rng: np.random.Generator | None = None) -> np.ndarray:
         """Advance every particle by one period with brake torque ``u`` [N m] per front wheel.
 
         Parameters
@@ -108,6 +124,10 @@ class DoubleCornerModel:
             Augmented states ``[U, omega_f, omega_r, B, C, D, E]``.
         u : float
             Brake torque magnitude on each front wheel [N m].
+        rng : numpy.random.Generator, optional
+            Unused: this transition is deterministic (the filter's diversity comes
+            from regularisation).  Part of the model interface, for models with
+            process noise.
 
         Returns
         -------
@@ -118,9 +138,10 @@ class DoubleCornerModel:
         out = values.copy()
         U, wf, wr = out[:, 0].copy(), out[:, 1].copy(), out[:, 2].copy()
         B, C, D, E = values[:, 3], values[:, 4], values[:, 5], values[:, 6]
-        h = self.dt / self.substeps
+        n_sub = self.substeps_for(U, B, C, D)
+        h = self.dt / n_sub
         k = h / v.I_w
-        for _ in range(self.substeps):
+        for _ in range(n_sub):
             f = self.forces(U, wf, wr, B, C, D, E)
             # Linearly implicit Euler in the wheel spins.
             gf = -brake_torque(u, wf) - v.R * f.Fx_f

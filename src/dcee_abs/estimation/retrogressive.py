@@ -38,6 +38,7 @@ class PeakForceUncertaintyTrigger:
     _quiet: int = field(default=0, init=False)
 
     name = "peak-force"
+    needs_P = True
 
     def reset(self) -> None:
         self.P0 = None
@@ -82,6 +83,7 @@ class InnovationTrigger:
     _quiet: int = field(default=0, init=False)
 
     name = "innovation"
+    needs_P = False
 
     def reset(self) -> None:
         self._nis = deque()

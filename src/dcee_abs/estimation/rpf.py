@@ -31,8 +31,12 @@ from .particles import COL, FIELDS, ParticleSet, weighted_covariance
 from .prior import UniformPrior, physical
 from .regularisation import GaussianKernelRegulariser
 from .resampling import StratifiedResampler
-from .retrogressive import PeakForceUncertaintyTrigger
+from .retrogressive import TRIGGERS
 from .threshold import AdaptiveThreshold
+
+
+#: Retrogressive trigger used unless told otherwise.
+DEFAULT_TRIGGER = "innovation"
 
 
 @dataclass(frozen=True)
@@ -74,10 +78,12 @@ class RegularizedParticleFilter:
     dt : float
         Control period [s].
     model, prior, likelihood, resampler, threshold, regulariser, move
-        The parts; defaults are the paper's.
-    trigger : object or None
-        Retrogressive-resampling trigger (default: the paper's); None switches
-        retrogressive resampling off.
+        The parts; defaults are the paper's.  ``regulariser="none"`` or
+        ``move="none"`` leaves that part out (a plain resampling filter).
+    trigger : str, object or None
+        Retrogressive-resampling trigger: ``"innovation"`` (default, chosen by the
+        study in ``docs/estimator.md``), ``"peak-force"`` (the paper's Alg. 2
+        test), a trigger object, or None to switch retrogressive resampling off.
     """
 
     name = "rpf"
@@ -87,7 +93,7 @@ class RegularizedParticleFilter:
     def __init__(self, vehicle: VehicleParams | None = None, n: int = 1000, *, dt: float = 1e-3,
                  model: DoubleCornerModel | None = None, prior: UniformPrior | None = None,
                  likelihood: GaussianLikelihood | None = None, resampler=None, threshold=None,
-                 regulariser=None, move=None, trigger="default") -> None:
+                 regulariser=None, move=None, trigger=DEFAULT_TRIGGER) -> None:
         if int(n) != n or n < 2:
             raise ValueError(f"particle count n={n!r} must be an integer >= 2")
         vehicle = vehicle or VehicleParams()
@@ -97,9 +103,15 @@ class RegularizedParticleFilter:
         self.likelihood = likelihood or GaussianLikelihood()
         self.resampler = resampler or StratifiedResampler()
         self.threshold = threshold or AdaptiveThreshold()
-        self.regulariser = regulariser or GaussianKernelRegulariser()
-        self.move = move or MetropolisHastingsMove()
-        self.trigger = PeakForceUncertaintyTrigger() if trigger == "default" else trigger
+        self.regulariser = (None if regulariser == "none"
+                            else regulariser or GaussianKernelRegulariser())
+        self.move = None if move == "none" else move or MetropolisHastingsMove()
+        if isinstance(trigger, str):
+            if trigger not in TRIGGERS:
+                raise ValueError(f"unknown retrogressive trigger {trigger!r}: choose from "
+                                 f"{', '.join(TRIGGERS)} or None")
+            trigger = TRIGGERS[trigger]()
+        self.trigger = trigger
         self.particles: ParticleSet | None = None
         self._rng: np.random.Generator | None = None
         self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
@@ -108,7 +120,7 @@ class RegularizedParticleFilter:
 
     @property
     def diagnostics(self) -> dict[str, float]:
-        """Last step's record: ``n_eff``, ``K_o``, ``resampled`` (0/1), ``acceptance``
+        """Last step's record: ``n_eff`` (after the update, before any resampling), ``K_o``, ``resampled`` (0/1), ``acceptance``
         (MH acceptance rate, NaN-free: 0 when no move), ``P`` [N^2], ``reset`` (0/1),
         cumulative ``resets`` and ``missing`` measurements."""
         return self._diag
@@ -141,8 +153,8 @@ class RegularizedParticleFilter:
             retrogressive trigger; computed from the particles when not given.
         """
         ps = self.particles
-        ps.values = self.model.predict(ps.values, u_prev)
-        if P is None:
+        ps.values = self.model.predict(ps.values, u_prev, self._rng)
+        if P is None and getattr(self.trigger, "needs_P", False):
             P = self.tracking_error_variance(ps.values, ps.weights)
         reset = False
         if self.trigger is not None and self.trigger.fires(
@@ -165,7 +177,7 @@ class RegularizedParticleFilter:
     def _update(self, y: np.ndarray, P: float, reset: bool) -> Posterior:
         ps = self.particles
         usable = self.likelihood.usable(y)
-        resampled, acceptance = False, 0.0
+        resampled, acceptance, n_eff = False, 0.0, float("nan")
         if usable.any():
             loglik = self.likelihood.log_likelihood(ps.values[:, :3], y)
             loglik[~np.isfinite(loglik)] = -np.inf
@@ -182,28 +194,35 @@ class RegularizedParticleFilter:
         else:
             self._missing += 1
             w = ps.weights
+            n_eff = 1.0 / float(w @ w)
             K_o = self.threshold.gain(float(w @ ps.values[:, COL["D"]]))
         post = self.posterior()
-        self._diag = {"n_eff": post.n_eff, "K_o": K_o, "resampled": float(resampled),
-                      "acceptance": acceptance, "P": 0.0 if P != P else P,
+        self._diag = {"n_eff": n_eff, "K_o": K_o, "resampled": float(resampled),
+                      "acceptance": acceptance, "P": 0.0 if P is None or P != P else P,
                       "reset": float(reset), "resets": float(self._resets),
                       "missing": float(self._missing)}
         return post
 
     def _resample_move(self, y: np.ndarray, w: np.ndarray) -> float:
         ps = self.particles
-        S = weighted_covariance(ps.values, w)
+        S = weighted_covariance(ps.values, w) if self.regulariser is not None else None
         idx = self.resampler.resample(w, self._rng)
         values = np.ascontiguousarray(ps.values[idx])
+        ps.log_weights = np.zeros(self.n)
+        if self.regulariser is None:
+            ps.values = values
+            return 0.0
         proposals = self.regulariser.regularise(values, S, self._rng)
+        if self.move is None:
+            keep = physical(proposals)
+            ps.values = np.ascontiguousarray(np.where(keep[:, None], proposals, values))
+            return float(keep.mean())
 
         def log_target(x):
             return self.likelihood.log_likelihood(x[:, :3], y)
 
-        values, accepted = self.move.move(values, proposals, log_target, self._rng,
-                                          allowed=physical)
-        ps.values = values
-        ps.log_weights = np.zeros(self.n)
+        ps.values, accepted = self.move.move(values, proposals, log_target, self._rng,
+                                             allowed=physical)
         return float(accepted.mean())
 
     def posterior(self) -> Posterior:

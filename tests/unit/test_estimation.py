@@ -1,0 +1,282 @@
+"""Estimator parts against hand-worked values, statistics and a Kalman filter."""
+
+import numpy as np
+import pytest
+
+from dcee_abs.estimation import (RESAMPLERS, AdaptiveThreshold, DoubleCornerModel,
+                                 GaussianKernelRegulariser, MetropolisHastingsMove,
+                                 RegularizedParticleFilter, bandwidth, effective_sample_size,
+                                 lower_factor, weighted_covariance)
+from dcee_abs.vehicle import jaguar_xj
+
+VEH = jaguar_xj()
+
+
+@pytest.mark.parametrize("name", sorted(RESAMPLERS))
+def test_resamplers_are_unbiased(name):
+    rng = np.random.default_rng(0)
+    w = rng.dirichlet(np.full(12, 0.7))
+    n, reps = 12, 20000
+    resampler = RESAMPLERS[name]()
+    counts = np.zeros(n)
+    for _ in range(reps):
+        idx = resampler.resample(w, rng)
+        assert idx.shape == (n,) and idx.min() >= 0 and idx.max() < n
+        counts += np.bincount(idx, minlength=n)
+    mean = counts / reps
+    # Multinomial variance bounds the others' (they only reduce it).
+    sd = np.sqrt(n * w * (1 - w) / reps)
+    assert np.all(np.abs(mean - n * w) < 5 * sd + 1e-12)
+
+
+def test_resampler_draws_m_indices():
+    idx = RESAMPLERS["stratified"]().resample(np.full(100, 0.01), np.random.default_rng(1), m=40)
+    assert idx.shape == (40,)
+    # Stratified on uniform weights: one draw per stratum of 2.5 particles.
+    assert np.all(np.diff(idx) >= 0) and len(set(idx)) == 40
+
+
+def test_effective_sample_size_by_hand():
+    assert effective_sample_size(np.array([0.5, 0.25, 0.25])) == pytest.approx(1 / 0.375)
+    assert effective_sample_size(np.full(8, 1 / 8)) == pytest.approx(8)
+
+
+def test_threshold_eq19_by_hand():
+    k = AdaptiveThreshold()
+    assert k.gain(1.3) == pytest.approx(0.1)
+    assert k.gain(0.3) == pytest.approx(0.25)
+    assert k.gain(0.8) == pytest.approx(0.175)
+
+
+def test_bandwidth_by_hand():
+    # A = (4/9)^(1/11) = 0.928935..., 1000^(-1/11) = 0.533670...
+    assert bandwidth(1000, 7) == pytest.approx(0.928935 * 0.533670, rel=1e-5)
+    assert bandwidth(1000, 7) > bandwidth(4000, 7)
+
+
+def test_weighted_covariance_by_hand():
+    x = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    S = weighted_covariance(x, np.array([0.5, 0.25, 0.25]))
+    assert np.allclose(S, [[0.28125, -0.09375], [-0.09375, 0.28125]])
+    # Equal weights: the unbiased sample covariance.
+    y = np.random.default_rng(2).normal(size=(50, 3))
+    assert np.allclose(weighted_covariance(y, np.ones(50)), np.cov(y.T))
+
+
+def _badly_scaled_covariance():
+    scales = np.array([0.5, 1.2, 1.1, 4.0, 0.08, 0.3, 3.0])
+    rng = np.random.default_rng(5)
+    Q, _ = np.linalg.qr(rng.normal(size=(7, 7)))
+    corr = Q @ np.diag(np.linspace(0.2, 2.5, 7)) @ Q.T
+    d = np.sqrt(np.diag(corr))
+    corr = corr / np.outer(d, d)
+    return corr * np.outer(scales, scales)
+
+
+def test_jitter_covariance_is_h2_S_with_the_lower_factor():
+    S = _badly_scaled_covariance()
+    n = 200_000
+    reg = GaussianKernelRegulariser()
+    jitter = reg.regularise(np.zeros((n, 7)), S, np.random.default_rng(3))
+    h = bandwidth(n, 7)
+    emp = np.cov(jitter.T) / h ** 2
+    sd = np.sqrt(np.diag(S))
+    assert np.allclose(emp / np.outer(sd, sd), S / np.outer(sd, sd), atol=0.02)
+    # The bug class this guards against: the upper factor does not give S.
+    U = np.linalg.cholesky(S).T
+    assert not np.allclose((U @ U.T) / np.outer(sd, sd), S / np.outer(sd, sd), atol=0.05)
+
+
+def test_lower_factor_survives_a_collapsed_component():
+    S = np.diag([1.0, 0.0, 4.0])
+    D = lower_factor(S)
+    assert np.all(np.isfinite(D)) and np.allclose(D @ D.T, S, atol=1e-5)
+
+
+def test_mh_move_leaves_its_target_invariant():
+    rng = np.random.default_rng(4)
+    n = 200_000
+    x = np.abs(rng.normal(size=(n, 1)))                 # half-normal target on x > 0
+
+    def log_target(v):
+        return -0.5 * v[:, 0] ** 2
+
+    def allowed(v):
+        return v[:, 0] > 0
+
+    move = MetropolisHastingsMove()
+    rates = []
+    for _ in range(10):
+        x, acc = move.move(x, x + 0.9 * rng.normal(size=x.shape), log_target, rng, allowed=allowed)
+        rates.append(acc.mean())
+    assert x.min() > 0
+    assert x.mean() == pytest.approx(np.sqrt(2 / np.pi), abs=5 * 0.6 / np.sqrt(n) * 3)
+    assert (x ** 2).mean() == pytest.approx(1.0, abs=0.02)
+    assert 0.3 < np.mean(rates) < 0.95
+
+
+# ------------------------------------------------------------------ model
+def test_model_free_rolling_is_an_equilibrium():
+    model = DoubleCornerModel(VEH)
+    chi = np.array([[20.0, 20.0 / VEH.R, 20.0 / VEH.R, 5.0, 1.46, 1.3, -10.35]])
+    out = model.predict(chi, 0.0)
+    assert np.allclose(out, chi, rtol=0, atol=1e-12)
+
+
+def test_model_quasi_static_loads():
+    model = DoubleCornerModel(VEH)
+    U = np.array([20.0])
+    f = model.forces(U, np.array([17.0 / VEH.R]), U / VEH.R, np.array([5.0]),
+                     np.array([1.46]), np.array([1.3]), np.array([-10.35]))
+    assert 2 * (f.Fz_f + f.Fz_r) == pytest.approx(VEH.m * VEH.g)
+    a = -2 * (f.Fx_f + f.Fx_r) / VEH.m
+    assert 2 * f.Fz_f == pytest.approx(VEH.m * VEH.g * 1.575 / 3.03 + VEH.m * a * VEH.h / 3.03)
+
+
+def test_model_stable_for_stiff_particles_at_low_speed():
+    """Explicit Euler at 1 ms blows up here (B C D = 54 at 0.6 m/s); ours must not."""
+    chi = np.array([[0.6, 0.55 / VEH.R, 0.6 / VEH.R, 21.0, 1.6, 1.6, 0.0]])
+    ref = DoubleCornerModel(VEH, substeps=200)
+    ours = DoubleCornerModel(VEH)
+    x_ref, x = chi.copy(), chi.copy()
+    for _ in range(50):
+        x_ref = ref.predict(x_ref, 300.0)
+        x = ours.predict(x, 300.0)
+        assert np.all(np.isfinite(x)) and 0 <= x[0, 1] * VEH.R <= 0.61
+    assert x[0, 1] == pytest.approx(x_ref[0, 1], abs=0.05)
+    assert x[0, 0] == pytest.approx(x_ref[0, 0], abs=1e-3)
+
+
+# ----------------------------------------------------------------- filter
+class _GaussianPrior:
+    """A Gaussian prior on the states (for the Kalman comparison)."""
+
+    def __init__(self, m0, P0):
+        self.m0, self.P0 = np.asarray(m0), np.asarray(P0)
+
+    def sample_params(self, n, rng):
+        return np.tile([5.0, 1.4, 1.0, 0.0], (n, 1))
+
+    def sample(self, y0, n, rng):
+        out = np.empty((n, 7))
+        out[:, :3] = rng.multivariate_normal(self.m0, self.P0, size=n)
+        out[:, 3:] = self.sample_params(n, rng)
+        return out
+
+
+class _RandomWalk:
+    """x_{k+1} = x_k + b + w, w ~ N(0, diag(q)), on the three states."""
+
+    def __init__(self, b, q):
+        self.b, self.q = np.asarray(b), np.asarray(q)
+
+    def predict(self, values, u, rng):
+        out = values.copy()
+        out[:, :3] += self.b + rng.normal(size=(len(values), 3)) * np.sqrt(self.q)
+        return out
+
+
+class _Fixed:
+    def __init__(self, k):
+        self.k = k
+
+    def gain(self, mean_D):
+        return self.k
+
+
+def _kalman(ys, m0, P0, b, q, r):
+    m, P = np.asarray(m0, float), np.asarray(P0, float).diagonal().copy()
+    means, variances = [], []
+    for k, y in enumerate(ys):
+        if k:
+            m, P = m + b, P + q
+        K = P / (P + r)
+        m, P = m + K * (y - m), (1 - K) * P
+        means.append(m.copy())
+        variances.append(P.copy())
+    return np.array(means), np.array(variances)
+
+
+def test_plain_resampling_filter_matches_a_kalman_filter():
+    rng = np.random.default_rng(8)
+    b, q, r = np.array([-0.008, -0.03, -0.028]), np.array([0.01, 0.04, 0.02]), np.array([0.2, 0.5, 0.5])
+    m0, P0 = np.array([20.0, 69.0, 69.0]), np.diag([0.25, 0.6, 0.6])
+    x = m0.copy()                 # the truth starts at the prior mean
+    ys = []
+    for k in range(40):
+        if k:
+            x = x + b + rng.normal(size=3) * np.sqrt(q)
+        ys.append(x + rng.normal(size=3) * np.sqrt(r))
+    km, kv = _kalman(ys, m0, P0, b, q, r)
+    n = 20000
+    f = RegularizedParticleFilter(VEH, n, model=_RandomWalk(b, q), prior=_GaussianPrior(m0, P0),
+                                  threshold=_Fixed(0.5), regulariser="none", trigger=None)
+    post = f.reset(ys[0], np.random.default_rng(9))
+    means, variances = [post.mean[:3]], [post.std[:3] ** 2]
+    n_eff = [f.diagnostics["n_eff"]]
+    for y in ys[1:]:
+        post = f.step(y, 0.0)
+        means.append(post.mean[:3])
+        variances.append(post.std[:3] ** 2)
+        n_eff.append(f.diagnostics["n_eff"])
+    means, variances = np.array(means), np.array(variances)
+    # Monte Carlo error: sd of the mean sqrt(P / N_eff), of the variance P sqrt(2 / N_eff);
+    # allow 5 of them.  An early collapse carries forward, so use the smallest N_eff so far
+    # (after each update, before resampling).
+    n_eff = np.minimum.accumulate(np.array(n_eff))[:, None]
+    assert n_eff[-1] > 2000      # a real test, not a collapsed filter
+    assert np.all(np.abs(means - km) < 5 * np.sqrt(kv / n_eff))
+    assert np.all(np.abs(variances / kv - 1) < 5 * np.sqrt(2 / n_eff))
+
+
+class _CountingRegulariser(GaussianKernelRegulariser):
+    calls = 0
+
+    def regularise(self, values, S, rng):
+        type(self).calls += 1
+        return super().regularise(values, S, rng)
+
+
+@pytest.mark.parametrize("gain,expect_calls", [(0.0, False), (1.0, True)])
+def test_regularisation_only_after_a_resample(gain, expect_calls):
+    _CountingRegulariser.calls = 0
+    f = RegularizedParticleFilter(VEH, 200, threshold=_Fixed(gain),
+                                  regulariser=_CountingRegulariser(), trigger=None)
+    y = np.array([20.0, 68.9, 68.9])
+    post = f.reset(y, np.random.default_rng(1))
+    params0 = f.particles.values[:, 3:].copy()
+    resamples = f.diagnostics["resampled"]
+    for _ in range(20):
+        post = f.step(y, 0.0)
+        resamples += f.diagnostics["resampled"]
+    assert _CountingRegulariser.calls == resamples
+    assert (resamples > 0) == expect_calls
+    if not expect_calls:
+        assert np.array_equal(f.particles.values[:, 3:], params0)
+    assert np.all(np.isfinite(post.mean))
+
+
+def test_missing_measurements_are_skipped_and_counted():
+    f = RegularizedParticleFilter(VEH, 300)
+    post = f.reset(np.array([20.0, 68.9, 68.9]), np.random.default_rng(2))
+    before = post.mean.copy()
+    post = f.step(np.array([np.nan, np.nan, np.nan]), 0.0)
+    assert f.diagnostics["missing"] == 1 and np.all(np.isfinite(post.mean))
+    post = f.step(np.array([np.nan, 68.9, np.inf]), 0.0)
+    assert f.diagnostics["missing"] == 1                  # partly usable: used
+    assert np.all(np.isfinite(post.mean)) and np.all(np.isfinite(before))
+
+
+def test_filter_is_deterministic_under_a_seed():
+    def run(seed):
+        f = RegularizedParticleFilter(VEH, 300)
+        f.reset(np.array([20.0, 68.9, 68.9]), np.random.default_rng(seed))
+        for k in range(30):
+            post = f.step(np.array([20.0 - 0.008 * k, 68.0, 68.9]), 800.0)
+        return post.mean
+    assert np.array_equal(run(3), run(3)) and not np.array_equal(run(3), run(4))
+
+
+def test_unknown_trigger_rejected():
+    with pytest.raises(ValueError, match="'sometimes'"):
+        RegularizedParticleFilter(VEH, 10, trigger="sometimes")
