@@ -17,6 +17,11 @@ from .control import CONTROLLERS, make_controller
 from .errors import InputError
 from .road import DistanceSwitchRoad, TimeSwitchRoad, UniformRoad, parse_surface
 
+#: Particles of ``--observer rpf`` unless ``--particles`` says otherwise.
+DEFAULT_PARTICLES = 1000
+#: Retrogressive trigger unless ``--trigger`` says otherwise.
+DEFAULT_TRIGGER = "innovation"
+
 #: Keys ``run --json`` always carries (later features add keys, never remove these).
 RUN_JSON_KEYS = ("controller", "surface", "v0_mps", "v_stop_mps", "seed", "stop_time_s",
                  "stop_distance_m", "mean_decel_mps2", "wheel_lock_s", "bound_distance_m",
@@ -54,6 +59,18 @@ def _nonnegative_float(name):
     return parse
 
 
+def _positive_int(name):
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} {text!r} is not an integer") from None
+        if value < 2:
+            raise argparse.ArgumentTypeError(f"{name} {text!r} must be >= 2")
+        return value
+    return parse
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="dcee-abs", description="Anti-lock braking with DCEE: simulate, "
                      "estimate, compare.")
@@ -80,6 +97,15 @@ def _build_parser() -> argparse.ArgumentParser:
                      help="time-series format with --out (default csv; parquet needs pandas, "
                           "pyarrow)")
     run.add_argument("--json", action="store_true", help="print one JSON object and nothing else")
+    est = run.add_argument_group("estimator beside the controller")
+    est.add_argument("--observer", choices=("rpf",), help="run the regularised particle filter")
+    est.add_argument("--particles", type=_positive_int("particle count"), default=None,
+                     help=f"particles of the filter (default {DEFAULT_PARTICLES})")
+    est.add_argument("--no-retrogressive", action="store_true",
+                     help="switch retrogressive resampling off")
+    est.add_argument("--trigger", choices=("innovation", "peak-force"), default=None,
+                     help="retrogressive trigger (default innovation; peak-force is the "
+                          "paper's Alg. 2 test)")
     return parser
 
 
@@ -103,6 +129,7 @@ def _cmd_run(args) -> int:
 
     controller = make_controller(args.controller)
     road = _road_from_args(args)
+    observer = _observer_from_args(args)
     out = prepare_out_dir(args.out) if args.out else None
     if args.format == "parquet" and out is not None:
         try:
@@ -113,7 +140,8 @@ def _cmd_run(args) -> int:
                              "pip install 'dcee-abs[data]'") from None
     show_progress = not args.json and sys.stderr.isatty()
     progress = _progress_printer(args.speed) if show_progress else None
-    result = simulate(controller, road, args.speed, seed=args.seed, progress=progress)
+    result = simulate(controller, road, args.speed, seed=args.seed, observer=observer,
+                      progress=progress)
     if show_progress:
         sys.stderr.write("\r" + " " * 60 + "\r")
     summary = result.summary()
@@ -124,16 +152,54 @@ def _cmd_run(args) -> int:
         axes = result.plot()
         save_figure(axes[0].figure, out / "run.png")
         plt.close(axes[0].figure)
+        written = [out / "run.png"]
+        if observer is not None:
+            from .plots import plot_estimates
+            axes = plot_estimates(result)
+            save_figure(axes[0].figure, out / "estimates.png")
+            plt.close(axes[0].figure)
+            written.append(out / "estimates.png")
         write_timeseries(result, out / f"timeseries.{args.format}", args.format)
         write_json(summary, out / "summary.json")
+        written += [out / f"timeseries.{args.format}", out / "summary.json"]
     if args.json:
         print(json.dumps(summary, allow_nan=False))
     else:
         print(_summary_table(summary))
+        if observer is not None:
+            print(_estimator_table(summary["estimator"]))
         if out is not None:
-            print(f"wrote {out / 'run.png'}, {out / ('timeseries.' + args.format)}, "
-                  f"{out / 'summary.json'}")
+            print("wrote " + ", ".join(str(p) for p in written))
     return 0
+
+
+def _observer_from_args(args):
+    if args.observer is None:
+        if args.particles is not None or args.no_retrogressive or args.trigger is not None:
+            raise InputError("--particles/--no-retrogressive/--trigger need --observer rpf")
+        return None
+    from .estimation import RegularizedParticleFilter
+    if args.no_retrogressive and args.trigger is not None:
+        raise InputError("--no-retrogressive and --trigger contradict each other")
+    trigger = None if args.no_retrogressive else (args.trigger or DEFAULT_TRIGGER)
+    return RegularizedParticleFilter(n=args.particles or DEFAULT_PARTICLES, trigger=trigger)
+
+
+def _estimator_table(e) -> str:
+    rows = [
+        ("state error, step 13", f"{100 * e['state_rel_error_step13']:.2f} % (largest of U, "
+                                 "omega_f, omega_r)"),
+        ("D error, final", f"{100 * e['D_rel_error_final']:.1f} %"),
+        ("theta final", "B %.2f  C %.3f  D %.3f  E %.2f" % tuple(e["theta_final"])),
+        ("resets", f"{e['resets']} (missing measurements {e['missing']})"),
+        ("filter step", f"{e['estimator_step_us_median']:.0f} us median, "
+                        f"{e['estimator_step_us_p99']:.0f} us p99"),
+    ]
+    if "reconverge_time_s" in e:
+        rt = e["reconverge_time_s"]
+        rows.append(("D re-converged", "never" if rt is None else f"{rt:.3f} s after the change"))
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
 
 
 def _progress_printer(v0):

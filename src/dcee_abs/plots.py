@@ -61,3 +61,56 @@ def plot_run(result, axes=None):
     for a in axes:
         a.grid(True, alpha=0.3)
     return np.asarray(axes)
+
+
+def plot_estimates(result, axes=None):
+    """Estimates against the truth: states and the four tyre coefficients.
+
+    Each panel shows the posterior mean, the particles' min-max range (light)
+    and the truth (black, dashed).  Needs a run with an observer.
+
+    Parameters
+    ----------
+    result : SimulationResult
+    axes : sequence of 7 matplotlib Axes, optional
+
+    Returns
+    -------
+    ndarray of Axes
+    """
+    import matplotlib.pyplot as plt
+
+    s = result.signals
+    if "est_U" not in s:
+        raise ValueError("this run had no observer: nothing to plot")
+    if axes is None:
+        fig, axes = plt.subplots(7, 1, sharex=True, figsize=(8, 14), constrained_layout=True)
+        fig.suptitle(f"{result.settings.get('observer')} with {result.settings.get('particles')} "
+                     f"particles beside {result.settings.get('controller')}, "
+                     f"{result.settings.get('surface')}")
+    t = result.time
+    truth = {"U": s["U"], "omega_f": s["omega_front"], "omega_r": s["omega_rear"],
+             "B": s["surface_B"], "C": s["surface_C"], "D": s["surface_D"], "E": s["surface_E"]}
+    units = {"U": "U [m/s]", "omega_f": r"$\omega_f$ [rad/s]", "omega_r": r"$\omega_r$ [rad/s]",
+             "B": "B [-]", "C": "C [-]", "D": "D [-]", "E": "E [-]"}
+    for ax, name in zip(axes, truth):
+        ax.fill_between(t, s[f"est_min_{name}"], s[f"est_max_{name}"], color="C0", alpha=0.15,
+                        lw=0, label="particles min-max")
+        ax.fill_between(t, s[f"est_{name}"] - s[f"est_std_{name}"],
+                        s[f"est_{name}"] + s[f"est_std_{name}"], color="C0", alpha=0.3, lw=0,
+                        label=r"mean $\pm$ std")
+        ax.plot(t, s[f"est_{name}"], color="C0", lw=1, label="estimate")
+        ax.plot(t, truth[name], "k--", lw=1, label="truth")
+        lo = min(float(np.min(truth[name])), float(np.percentile(s[f"est_{name}"], 2)))
+        hi = max(float(np.max(truth[name])), float(np.percentile(s[f"est_{name}"], 98)))
+        pad = 0.15 * (hi - lo) + 1e-3 * max(abs(hi), 1.0)
+        ax.set_ylim(lo - pad, hi + pad)
+        ax.set_ylabel(units[name])
+        ax.grid(True, alpha=0.3)
+    if "est_diag_reset" in s:
+        for tr in t[s["est_diag_reset"] > 0]:
+            for ax in axes[3:]:
+                ax.axvline(tr, color="C3", lw=0.6, alpha=0.6)
+    axes[0].legend(loc="upper right", fontsize="small")
+    axes[-1].set_xlabel("time [s]  (red lines: retrogressive resets)")
+    return np.asarray(axes)

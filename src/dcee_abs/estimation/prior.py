@@ -43,6 +43,13 @@ class UniformPrior:
         hi = np.array([self.B[1], self.C[1], self.D[1], self.E[1]])
         return lo + (hi - lo) * rng.random((n, 4))
 
+    def contains(self, values: np.ndarray) -> np.ndarray:
+        """Mask of particles whose parameters lie inside the prior's support."""
+        m = np.ones(len(values), dtype=bool)
+        for col, (lo, hi) in zip(range(3, 7), (self.B, self.C, self.D, self.E)):
+            m &= (values[:, col] >= lo) & (values[:, col] <= hi)
+        return m
+
     def sample(self, y0: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
         """``(n, 7)`` particles around the first measurement ``y0`` = [U, omega_f, omega_r]."""
         out = np.empty((n, N_X))

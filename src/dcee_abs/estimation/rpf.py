@@ -80,6 +80,12 @@ class RegularizedParticleFilter:
     model, prior, likelihood, resampler, threshold, regulariser, move
         The parts; defaults are the paper's.  ``regulariser="none"`` or
         ``move="none"`` leaves that part out (a plain resampling filter).
+    support : {"prior", "physical"}
+        Where moved parameters may go: inside the prior's box (default; the MH
+        target is likelihood times prior, and the prior is zero outside it), or
+        anywhere physical (``B, D > 0``, ``0 < C <= 2``), which lets the
+        regularisation's artificial dynamics carry the parameters beyond the
+        prior, as the paper's Remark 4 suggests.
     trigger : str, object or None
         Retrogressive-resampling trigger: ``"innovation"`` (default, chosen by the
         study in ``docs/estimator.md``), ``"peak-force"`` (the paper's Alg. 2
@@ -93,7 +99,8 @@ class RegularizedParticleFilter:
     def __init__(self, vehicle: VehicleParams | None = None, n: int = 1000, *, dt: float = 1e-3,
                  model: DoubleCornerModel | None = None, prior: UniformPrior | None = None,
                  likelihood: GaussianLikelihood | None = None, resampler=None, threshold=None,
-                 regulariser=None, move=None, trigger=DEFAULT_TRIGGER) -> None:
+                 regulariser=None, move=None, trigger=DEFAULT_TRIGGER,
+                 support: str = "prior") -> None:
         if int(n) != n or n < 2:
             raise ValueError(f"particle count n={n!r} must be an integer >= 2")
         vehicle = vehicle or VehicleParams()
@@ -106,6 +113,9 @@ class RegularizedParticleFilter:
         self.regulariser = (None if regulariser == "none"
                             else regulariser or GaussianKernelRegulariser())
         self.move = None if move == "none" else move or MetropolisHastingsMove()
+        if support not in ("prior", "physical"):
+            raise ValueError(f"support {support!r} must be 'prior' or 'physical'")
+        self.support = support
         if isinstance(trigger, str):
             if trigger not in TRIGGERS:
                 raise ValueError(f"unknown retrogressive trigger {trigger!r}: choose from "
@@ -213,8 +223,9 @@ class RegularizedParticleFilter:
             ps.values = values
             return 0.0
         proposals = self.regulariser.regularise(values, S, self._rng)
+        allowed = self._allowed
         if self.move is None:
-            keep = physical(proposals)
+            keep = allowed(proposals)
             ps.values = np.ascontiguousarray(np.where(keep[:, None], proposals, values))
             return float(keep.mean())
 
@@ -222,8 +233,13 @@ class RegularizedParticleFilter:
             return self.likelihood.log_likelihood(x[:, :3], y)
 
         ps.values, accepted = self.move.move(values, proposals, log_target, self._rng,
-                                             allowed=physical)
+                                             allowed=allowed)
         return float(accepted.mean())
+
+    def _allowed(self, values: np.ndarray) -> np.ndarray:
+        if self.support == "prior":
+            return self.prior.contains(values) & physical(values)
+        return physical(values)
 
     def posterior(self) -> Posterior:
         """The current belief (mean, spread, extremes, N_eff, particles)."""
