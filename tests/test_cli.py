@@ -75,3 +75,31 @@ def test_installed_command_gives_no_traceback():
                           capture_output=True, text=True)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and proc.stderr.count("\n") == 1
+
+
+def test_run_with_observer(tmp_path, capsys):
+    assert main(["run", "--speed", "3", "--observer", "rpf", "--particles", "200", "--json"]) == 0
+    obj = json.loads(capsys.readouterr().out)
+    est = obj["estimator"]
+    for key in ("state_rel_error_step13", "D_rel_error_final", "theta_final", "resets"):
+        assert key in est
+    assert len(est["theta_final"]) == 4 and obj["particles"] == 200
+    assert main(["run", "--speed", "3", "--observer", "rpf", "--particles", "200",
+                 "--switch-to", "wet", "--switch-at", "0.05", "--no-retrogressive",
+                 "--out", str(tmp_path)]) == 0
+    text = capsys.readouterr().out
+    assert "D re-converged" in text
+    assert (tmp_path / "estimates.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["--particles", "100"], "--observer"),
+    (["--observer", "rpf", "--particles", "1"], "'1'"),
+    (["--observer", "rpf", "--particles", "many"], "'many'"),
+    (["--observer", "kalman"], "'kalman'"),
+    (["--observer", "rpf", "--no-retrogressive", "--trigger", "innovation"], "contradict"),
+])
+def test_bad_observer_options(argv, needle, capsys):
+    assert main(["run", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err

@@ -1,0 +1,1 @@
+"""Experiments: studies and reproductions built on :func:`dcee_abs.simulate`."""
