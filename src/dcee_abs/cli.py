@@ -106,6 +106,16 @@ def _build_parser() -> argparse.ArgumentParser:
     est.add_argument("--trigger", choices=("innovation", "peak-force"), default=None,
                      help="retrogressive trigger (default innovation; peak-force is the "
                           "paper's Alg. 2 test)")
+    dc = run.add_argument_group("DCEE settings (with --controller dcee; --particles, "
+                                "--no-retrogressive and --trigger set its inner filter)")
+    dc.add_argument("--cost", choices=("squared", "literal"), default=None,
+                    help="cost form: (F-F*)^2 + P (default) or the paper's |F-F*| + P")
+    dc.add_argument("--actions", metavar="T1,T2,...", default=None,
+                    help="torque increments per period [N m], e.g. -400,-100,-25,0,25,100,400")
+    dc.add_argument("--M", type=_positive_int("M"), default=None,
+                    help="particles drawn for predicted observations (default 40)")
+    dc.add_argument("--sigma-f", type=_positive_float("sigma-f"), default=None,
+                    help="hypothetical force measurement std [N] (default 250)")
     return parser
 
 
@@ -127,7 +137,7 @@ def _cmd_run(args) -> int:
     from .io import prepare_out_dir, save_figure, write_json, write_timeseries
     from .simulation import simulate
 
-    controller = make_controller(args.controller)
+    controller = make_controller(args.controller, **_controller_settings(args))
     road = _road_from_args(args)
     observer = _observer_from_args(args)
     out = prepare_out_dir(args.out) if args.out else None
@@ -153,7 +163,7 @@ def _cmd_run(args) -> int:
         save_figure(axes[0].figure, out / "run.png")
         plt.close(axes[0].figure)
         written = [out / "run.png"]
-        if observer is not None:
+        if "estimator" in summary:
             from .plots import plot_estimates
             axes = plot_estimates(result)
             save_figure(axes[0].figure, out / "estimates.png")
@@ -166,15 +176,46 @@ def _cmd_run(args) -> int:
         print(json.dumps(summary, allow_nan=False))
     else:
         print(_summary_table(summary))
-        if observer is not None:
+        if "estimator" in summary:
             print(_estimator_table(summary["estimator"]))
         if out is not None:
             print("wrote " + ", ".join(str(p) for p in written))
     return 0
 
 
+def _controller_settings(args) -> dict:
+    dcee_only = {"cost": args.cost, "actions": args.actions, "M": args.M,
+                 "sigma_f": args.sigma_f}
+    if args.controller != "dcee":
+        given = [k for k, v in dcee_only.items() if v is not None]
+        if given:
+            raise InputError(f"--{given[0].replace('_', '-')} is a DCEE setting: "
+                             "use it with --controller dcee")
+        return {}
+    out = {k: v for k, v in dcee_only.items() if v is not None}
+    if args.actions is not None:
+        try:
+            out["actions"] = tuple(float(a) for a in args.actions.split(","))
+        except ValueError:
+            raise InputError(f"--actions {args.actions!r} is not a list of numbers") from None
+        if len(out["actions"]) < 2 or not all(math.isfinite(a) for a in out["actions"]):
+            raise InputError(f"--actions {args.actions!r} needs two or more finite numbers")
+    if args.observer is None:
+        if args.particles is not None:
+            out["particles"] = args.particles
+        if args.no_retrogressive and args.trigger is not None:
+            raise InputError("--no-retrogressive and --trigger contradict each other")
+        if args.no_retrogressive:
+            out["retrogressive"] = False
+        if args.trigger is not None:
+            out["trigger"] = args.trigger
+    return out
+
+
 def _observer_from_args(args):
     if args.observer is None:
+        if args.controller == "dcee":
+            return None            # the filter options went to DCEE's own filter
         if args.particles is not None or args.no_retrogressive or args.trigger is not None:
             raise InputError("--particles/--no-retrogressive/--trigger need --observer rpf")
         return None

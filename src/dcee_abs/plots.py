@@ -48,6 +48,11 @@ def plot_run(result, axes=None):
     ax = axes[2]
     ax.plot(t, -s["Fx_front"] / 1e3, label=r"$-F_{x,f}$ (front axle)")
     ax.plot(t, s["peak_front"] / 1e3, "k--", label="peak available, front")
+    if "ctrl_F_bar" in s:      # DCEE's predicted force and peak, per tyre: x2 for the axle
+        ax.plot(t, 2 * s["ctrl_F_bar"] / 1e3, color="C3", lw=0.8, alpha=0.8,
+                label=r"estimated $\bar F$ (DCEE)")
+        ax.plot(t, 2 * s["ctrl_F_star_bar"] / 1e3, color="C4", lw=0.8, alpha=0.8,
+                label=r"estimated peak $\bar F^*$ (DCEE)")
     ax.plot(t, s["Fz_front"] / 1e3, label=r"$F_{z,f}$")
     ax.plot(t, s["Fz_rear"] / 1e3, label=r"$F_{z,r}$")
     ax.set_ylabel("force [kN]")

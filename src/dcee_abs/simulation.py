@@ -167,7 +167,9 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
         :class:`~dcee_abs.estimation.RegularizedParticleFilter`) run beside the
         controller on the same measurements; its posterior mean, spread and
         diagnostics are logged as ``est_*`` signals and summarised in
-        ``result.estimator``.
+        ``result.estimator``.  A controller with its own estimator (DCEE)
+        exposes it as ``inner_estimator`` and is logged the same way (its
+        estimator step time is then the controller's).
     progress : callable, optional
         Called as ``progress(t, U)`` every 100 periods with the time [s] and the
         body speed [m/s].
@@ -200,7 +202,12 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
     diag_fields = tuple(getattr(controller, "diagnostic_fields", ()))
     diag_log = {f"ctrl_{f}": np.empty(n_max) for f in diag_fields}
     step_us = np.empty(n_max)
-    est_log = _estimator_log(observer, n_max) if observer is not None else {}
+    inner = getattr(controller, "inner_estimator", None)
+    if observer is not None and inner is not None:
+        raise InputError(f"controller {controller.name!r} estimates on its own: "
+                         "run it without an observer")
+    watched = observer if observer is not None else inner
+    est_log = _estimator_log(watched, n_max) if watched is not None else {}
     est_us = np.empty(n_max)
 
     s = plant.initial_state(v0)
@@ -234,6 +241,9 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
         t0 = time.perf_counter_ns()
         u = controller.step(meas)
         step_us[k] = (time.perf_counter_ns() - t0) * 1e-3
+        if inner is not None:
+            est_us[k] = step_us[k]
+            _record_estimate(est_log, k, inner.posterior(), inner.diagnostics)
         u = float(u)
         if not math.isfinite(u):
             raise RuntimeError(f"controller {getattr(controller, 'name', controller)!r} "
@@ -268,7 +278,7 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
     signals.update({name: arr[:k].copy() for name, arr in est_log.items()})
     step_us = step_us[:k].copy()
     metrics = compute_metrics(signals, dt, v0, v_stop, stop_time, stop_distance, bound, step_us)
-    estimator = (estimator_metrics(signals, est_us[:k]) if observer is not None else None)
+    estimator = estimator_metrics(signals, est_us[:k]) if watched is not None else None
     settings = {
         "controller": getattr(controller, "name", type(controller).__name__),
         "surface": getattr(road, "name", str(road)),
@@ -280,9 +290,9 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
         "t_max_s": t_max,
         "R_m": vehicle.R,
     }
-    if observer is not None:
-        settings["observer"] = getattr(observer, "name", type(observer).__name__)
-        settings["particles"] = getattr(observer, "n", None)
+    if watched is not None:
+        settings["observer"] = getattr(watched, "name", type(watched).__name__)
+        settings["particles"] = getattr(watched, "n", None)
     return SimulationResult(time=signals["time"], signals=signals, metrics=metrics, bound=bound,
                             settings=settings, step_us=step_us, estimator=estimator)
 

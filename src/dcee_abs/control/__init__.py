@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from ..errors import InputError
 from .base import ControlContext, Controller, Measurement, TruthSnapshot
+from .dcee import DCEEController
 from .reference import FullBrakeController, OracleController
 from .slip_law import C_SLIP, slip_tracking_torque
 
@@ -11,6 +12,7 @@ from .slip_law import C_SLIP, slip_tracking_torque
 CONTROLLERS: dict[str, type] = {
     OracleController.name: OracleController,
     FullBrakeController.name: FullBrakeController,
+    DCEEController.name: DCEEController,
 }
 
 
@@ -27,9 +29,14 @@ def make_controller(name: str, **settings) -> Controller:
     except KeyError:
         raise InputError(f"unknown controller {name!r}: choose from "
                          f"{', '.join(sorted(CONTROLLERS))}") from None
-    return cls(**settings)
+    try:
+        return cls(**settings)
+    except TypeError as exc:
+        raise InputError(f"controller {name!r}: {exc}") from None
+    except ValueError as exc:
+        raise InputError(f"controller {name!r}: {exc}") from None
 
 
-__all__ = ["Controller", "ControlContext", "Measurement", "TruthSnapshot", "OracleController",
+__all__ = ["DCEEController", "Controller", "ControlContext", "Measurement", "TruthSnapshot", "OracleController",
            "FullBrakeController", "slip_tracking_torque", "C_SLIP", "CONTROLLERS",
            "make_controller"]

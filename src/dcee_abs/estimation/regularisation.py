@@ -47,9 +47,15 @@ class GaussianKernelRegulariser:
     ----------
     scale : float
         Multiplies ``h_opt`` (1 is the paper's).
+    floor : tuple of float or None
+        Smallest jitter standard deviation per component (after ``h_opt``), in
+        the components' units; ``None`` (the paper's) for none.  A floor on the
+        tyre parameters ("roughening", Gordon et al. 1993) keeps a collapsed
+        particle set able to move.
     """
 
     scale: float = 1.0
+    floor: tuple[float, ...] | None = None
 
     def regularise(self, values: np.ndarray, S: np.ndarray,
                    rng: np.random.Generator) -> np.ndarray:
@@ -58,4 +64,10 @@ class GaussianKernelRegulariser:
         h = self.scale * bandwidth(n, d)
         D = lower_factor(S)
         eps = rng.standard_normal((n, d))
-        return values + h * (eps @ D.T)
+        jitter = h * (eps @ D.T)
+        if self.floor is not None:
+            floor = np.asarray(self.floor, dtype=float)
+            sd = h * np.sqrt(np.maximum(np.diag(S), 0.0))
+            extra = np.sqrt(np.maximum(floor ** 2 - sd ** 2, 0.0))
+            jitter += rng.standard_normal((n, d)) * extra
+        return values + jitter

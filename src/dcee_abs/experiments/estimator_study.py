@@ -23,14 +23,13 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
 from .. import DRY, WET, TimeSwitchRoad, make_controller, simulate
 from ..estimation import RegularizedParticleFilter
 from ..io import atomic_path
+from .common import run_parallel, table
 
 PAPER_STATE_ERROR = 0.005
 PAPER_RECONVERGE_WITH = 0.1
@@ -59,12 +58,6 @@ def _one(job):
     return job, e
 
 
-def _table(header, rows):
-    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    out += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
-    return "\n".join(out)
-
-
 def _pct(x):
     return f"{100 * x:.2f} %"
 
@@ -91,14 +84,8 @@ def main(argv=None) -> int:
         for trigger in (("innovation", "peak-force", None) if n == 1000 else ("innovation",)):
             for seed in range(args.seeds):
                 jobs.append(("C", "dry->wet", n, seed, 0.05, trigger, None))
-    t0 = time.time()
-    results = []
-    with ProcessPoolExecutor(args.workers) as pool:
-        for i, res in enumerate(pool.map(_one, jobs), 1):
-            results.append(res)
-            print(f"\r{i}/{len(jobs)} runs, {time.time() - t0:.0f} s", end="", file=sys.stderr)
-    print(file=sys.stderr)
-    wall = time.time() - t0
+    pairs, wall = run_parallel(_one, jobs, args.workers)
+    results = [res for _, res in pairs]
 
     def pick(kind, **kw):
         keys = ("kind", "surface", "n", "seed", "dither", "trigger", "t_max")
@@ -118,7 +105,7 @@ def main(argv=None) -> int:
                          _pct(PAPER_STATE_ERROR)])
     lines += ["## A. State error at step 13 (largest of U, omega_f, omega_r), oracle, "
               f"{args.seeds_a} seeds", "",
-              _table(["particles", "surface", "median", "90th pct", "floor median",
+              table(["particles", "surface", "median", "90th pct", "floor median",
                       "floor 90th pct", "paper"], rows), ""]
     rows = []
     for surface in ("dry", "wet", "snow"):
@@ -129,7 +116,7 @@ def main(argv=None) -> int:
                          _pct(np.median(d)), _pct(d.max()),
                          f"{np.median([e['resets'] for e in es]):.0f}"])
     lines += [f"## B. D error at the end of the stop, 1000 particles, {args.seeds} seeds", "",
-              _table(["surface", "beside", "median", "worst", "resets (median)"], rows), ""]
+              table(["surface", "beside", "median", "worst", "resets (median)"], rows), ""]
     rows = []
     for n in args.particles:
         for trigger in (("innovation", "peak-force", None) if n == 1000 else ("innovation",)):
@@ -142,7 +129,7 @@ def main(argv=None) -> int:
                          f"{np.median([e['resets'] for e in es]):.0f}",
                          f"{PAPER_RECONVERGE_WITH if trigger else PAPER_RECONVERGE_WITHOUT} s"])
     lines += ["## C. Dry to wet at 0.5 s, oracle + 0.05 dither: D back within 10 % and staying",
-              "", _table(["particles", "trigger", "re-converged", "median time", "worst",
+              "", table(["particles", "trigger", "re-converged", "median time", "worst",
                           "resets (median)", "paper"], rows), ""]
     rows = []
     for n in args.particles:
@@ -150,7 +137,7 @@ def main(argv=None) -> int:
         rows.append([n, f"{np.median([e['estimator_step_us_median'] for e in es]):.0f} us",
                      f"{np.median([e['estimator_step_us_p99'] for e in es]):.0f} us"])
     lines += ["## D. Filter step time (dry to wet runs, one process per core)", "",
-              _table(["particles", "median", "99th pct"], rows), ""]
+              table(["particles", "median", "99th pct"], rows), ""]
     out = os.path.abspath(args.out)
     with atomic_path(out) as tmp:
         tmp.write_text("\n".join(lines))

@@ -1,0 +1,180 @@
+"""Dual Control for Exploration and Exploitation (Section IV), with the RPF inside.
+
+Each control period, after the filter has taken the measurement ``y_k``:
+
+1. ``M`` particles are drawn from the posterior by stratified resampling (one draw
+   per period, shared by every action, so that actions are compared on the same
+   particles);
+2. for each torque increment ``tau`` of the action set, ``u = clip(u_{k-1} + tau,
+   0, u_max)`` (eq. 23b-c) and every particle is predicted one period ahead with
+   the double-corner model; its front braking force ``F^m = -mu(kappa^m) F_z^m``
+   and the peak the road offers ``F*^m = D^m F_z^m`` (Section IV-B, per front
+   tyre);
+3. each predicted force ``F^j`` is a hypothetical measurement with standard
+   deviation ``sigma_f`` (250 N); it reweights the ``M`` particles
+   (``w_m|j ~ exp(-(F^m - F^j)^2 / 2 sigma_f^2)``), giving per hypothesis the
+   means of ``F`` and ``F*`` and the variance of ``F - F*``; averaging over the
+   hypotheses gives ``F_bar``, ``F*_bar`` (eqs. 25-26) and ``P`` (eq. 27);
+4. the cost of eq. (24), ``|F_bar - F*_bar| + P`` ("literal": it adds N to N^2)
+   or the unit-consistent ``(F_bar - F*_bar)^2 + P`` ("squared", Chen et al.),
+   is minimised over the actions;
+5. ``P`` of the chosen action goes to the filter's retrogressive trigger at the
+   next measurement (Alg. 2).
+
+Forces are per front tyre [N]; torque per front wheel [N m].
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+
+from ..estimation import (GaussianKernelRegulariser, RegularizedParticleFilter,
+                          StratifiedResampler)
+from ..estimation.particles import COL
+from .base import ControlContext, Measurement
+
+#: Torque increments per control period [N m], the default action set (see docs/dcee.md).
+DEFAULT_ACTIONS = (-400.0, -100.0, -25.0, 0.0, 25.0, 100.0, 400.0)
+#: Smallest regularisation jitter [U, omega_f, omega_r, B, C, D, E] (see docs/dcee.md).
+DEFAULT_ROUGHENING = (0.0, 0.0, 0.0, 0.1, 0.01, 0.01, 0.1)
+
+
+class DCEEController:
+    """The paper's DCEE brake controller.
+
+    Parameters
+    ----------
+    particles : int
+        Particles of the inner RPF.
+    actions : sequence of float
+        Torque increments per period [N m] (the set T of eq. 23c).
+    M : int
+        Particles drawn for the predicted observations (paper: 40).
+    sigma_f : float
+        Standard deviation of a hypothetical force measurement [N] (paper: 250).
+    cost : {"squared", "literal"}
+        ``(F_bar - F*_bar)^2 + P`` or the paper's printed ``|F_bar - F*_bar| + P``.
+    retrogressive : bool
+        Retrogressive resampling on (default) or off.
+    trigger : {"peak-force", "innovation"}
+        Its trigger: the paper's test on this controller's ``P`` or the
+        innovation test (see :mod:`dcee_abs.estimation.retrogressive`).
+    roughening : tuple of 7 floats or None
+        Smallest jitter standard deviation of the filter's regularisation per
+        component (units of ``[U, omega_f, omega_r, B, C, D, E]``), or None for
+        the paper's pure ``h_opt`` kernel.
+    """
+
+    name: ClassVar[str] = "dcee"
+    needs_truth: ClassVar[bool] = False
+    diagnostic_fields: ClassVar[tuple[str, ...]] = (
+        "tau", "F_bar", "F_star_bar", "P", "J", "D_est", "kappa_est", "n_eff", "resets")
+
+    def __init__(self, particles: int = 1000, actions=DEFAULT_ACTIONS, M: int = 40,
+                 sigma_f: float = 250.0, cost: str = "squared", retrogressive: bool = True,
+                 trigger: str = "innovation", roughening=DEFAULT_ROUGHENING) -> None:
+        actions = np.asarray(actions, dtype=float)
+        if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
+            raise ValueError(f"actions {actions!r} must be two or more finite increments")
+        if int(M) != M or M < 2:
+            raise ValueError(f"M={M!r} must be an integer >= 2")
+        if not sigma_f > 0:
+            raise ValueError(f"sigma_f={sigma_f!r} N must be > 0")
+        if cost not in ("squared", "literal"):
+            raise ValueError(f"cost {cost!r} must be 'squared' or 'literal'")
+        self.particles = int(particles)
+        self.actions = actions
+        self.M = int(M)
+        self.sigma_f = float(sigma_f)
+        self.cost = cost
+        self.retrogressive = bool(retrogressive)
+        self.trigger = trigger
+        self.roughening = roughening
+        self.filter: RegularizedParticleFilter | None = None
+        self._resampler = StratifiedResampler()
+        self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
+
+    def describe(self) -> str:
+        """The settings in one line."""
+        return (f"{self.particles} particles, actions {tuple(float(a) for a in self.actions)} "
+                f"N m, M={self.M}, sigma_f={self.sigma_f:g} N, cost={self.cost}, "
+                f"roughening={self.roughening}, retrogressive="
+                f"{self.trigger if self.retrogressive else 'off'}")
+
+    @property
+    def diagnostics(self):
+        return self._diag
+
+    @property
+    def inner_estimator(self) -> RegularizedParticleFilter | None:
+        """The RPF inside, for logging its posterior (read only)."""
+        return self.filter
+
+    def reset(self, context: ControlContext) -> None:
+        self._ctx = context
+        self._rng = context.rng
+        self.filter = RegularizedParticleFilter(
+            context.vehicle, self.particles, dt=context.dt,
+            trigger=self.trigger if self.retrogressive else None,
+            regulariser=GaussianKernelRegulariser(floor=self.roughening) if self.roughening
+            else None)
+        self._u = 0.0
+        self._P: float | None = None
+
+    def step(self, measurement: Measurement) -> float:
+        f = self.filter
+        if measurement.k == 0:
+            post = f.reset(measurement.y, self._rng)
+        else:
+            post = f.step(measurement.y, measurement.u_prev, P=self._P)
+        u_prev = measurement.u_prev
+        ps = f.particles
+        idx = self._resampler.resample(ps.weights, self._rng, self.M)
+        sub = ps.values[idx]
+        u = np.clip(u_prev + self.actions, 0.0, self._ctx.u_max)
+        F_bar, F_star_bar, P = self.evaluate(sub, u)
+        gap = F_bar - F_star_bar
+        J = gap * gap + P if self.cost == "squared" else np.abs(gap) + P
+        a = int(np.argmin(J))
+        self._P = float(P[a])
+        self._u = float(u[a])
+        mean = post.mean
+        self._diag = {"tau": float(u[a] - u_prev), "F_bar": float(F_bar[a]),
+                      "F_star_bar": float(F_star_bar[a]), "P": self._P, "J": float(J[a]),
+                      "D_est": float(mean[COL["D"]]),
+                      "kappa_est": float((mean[COL["omega_f"]] * self._ctx.vehicle.R
+                                          - mean[COL["U"]]) / max(mean[COL["U"]], 0.5)),
+                      "n_eff": f.diagnostics["n_eff"], "resets": f.diagnostics["resets"]}
+        return self._u
+
+    def evaluate(self, sub: np.ndarray, u: np.ndarray):
+        """``F_bar``, ``F*_bar`` [N] and ``P`` [N^2] of each candidate torque.
+
+        Parameters
+        ----------
+        sub : ndarray (M, 7)
+            The particles drawn for prediction.
+        u : ndarray (A,)
+            Candidate torques per front wheel [N m].
+
+        Returns
+        -------
+        tuple of three ndarray (A,)
+        """
+        A, M = u.size, sub.shape[0]
+        values = np.tile(sub, (A, 1))                        # (A*M, 7), action-major
+        pred = self.filter.model.predict(values, np.repeat(u, M))
+        F, F_star = self.filter.model.braking_force_and_peak(pred)
+        F, F_star = F.reshape(A, M), F_star.reshape(A, M)
+        # Hypothesis j reweights particle m: w[a, j, m] ~ exp(-(F_m - F_j)^2 / 2 sigma^2).
+        d = (F[:, None, :] - F[:, :, None]) / self.sigma_f
+        w = np.exp(-0.5 * d * d)
+        w /= w.sum(axis=2, keepdims=True)
+        e = F - F_star
+        F_j = np.einsum("ajm,am->aj", w, F)
+        Fs_j = np.einsum("ajm,am->aj", w, F_star)
+        e_j = F_j - Fs_j
+        P_j = np.einsum("ajm,ajm->aj", w, (e[:, None, :] - e_j[:, :, None]) ** 2)
+        return F_j.mean(axis=1), Fs_j.mean(axis=1), P_j.mean(axis=1)

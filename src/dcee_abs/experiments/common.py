@@ -1,0 +1,29 @@
+"""Shared helpers for the study scripts: parallel runs with progress, tables."""
+
+from __future__ import annotations
+
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+
+def run_parallel(fn, jobs, workers):
+    """``[(job, fn(job)) ...]`` in job order, with a progress line on stderr."""
+    t0 = time.time()
+    results = []
+    with ProcessPoolExecutor(workers) as pool:
+        for i, res in enumerate(pool.map(fn, jobs), 1):
+            results.append((jobs[i - 1], res))
+            done = time.time() - t0
+            left = done / i * (len(jobs) - i)
+            print(f"\r{i}/{len(jobs)} runs, {done:.0f} s, about {left:.0f} s left   ",
+                  end="", file=sys.stderr)
+    print(file=sys.stderr)
+    return results, time.time() - t0
+
+
+def table(header, rows) -> str:
+    """A Markdown table."""
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(out)

@@ -1,0 +1,77 @@
+"""DCEE: predicted observations, the cost and the action choice."""
+
+import numpy as np
+import pytest
+
+from dcee_abs import DRY, InputError, make_controller
+from dcee_abs.control import ControlContext, Measurement
+from dcee_abs.control.dcee import DCEEController
+from dcee_abs.vehicle import jaguar_xj
+
+VEH = jaguar_xj()
+
+
+def _ready(**kw):
+    c = DCEEController(particles=200, **kw)
+    c.reset(ControlContext(VEH, 1e-3, VEH.brake_torque_max, np.random.default_rng(0)))
+    c.step(Measurement(0, 0.0, np.array([20.0, 20.0 / VEH.R, 20.0 / VEH.R]), 0.0))
+    return c
+
+
+def _dry_particles(M, U=20.0, kappa=-0.05):
+    chi = np.array([U, U * (1 + kappa) / VEH.R, U / VEH.R, *DRY.coefficients])
+    return np.tile(chi, (M, 1))
+
+
+def test_identical_particles_give_their_own_force_and_no_uncertainty():
+    c = _ready()
+    sub = _dry_particles(40)
+    u = np.array([0.0, 1000.0, 2000.0])
+    F_bar, F_star_bar, P = c.evaluate(sub, u)
+    pred = c.filter.model.predict(np.tile(sub[:1], (3, 1)), u)
+    F, F_star = c.filter.model.braking_force_and_peak(pred)
+    assert np.allclose(F_bar, F) and np.allclose(F_star_bar, F_star)
+    assert np.allclose(P, 0.0, atol=1e-6)
+
+
+def test_uncertain_peak_gives_positive_P_and_information_lowers_it():
+    c = _ready()
+    sub = _dry_particles(40, kappa=-0.12)
+    sub[:, 5] = np.linspace(0.9, 1.6, 40)            # unsure of D
+    u = np.array([1500.0])
+    _, _, P = c.evaluate(sub, u)
+    assert P[0] > 0
+    # Prior variance of F - F* over the particles, without hypothetical measurements:
+    pred = c.filter.model.predict(sub, np.full(40, 1500.0))
+    F, F_star = c.filter.model.braking_force_and_peak(pred)
+    assert P[0] < np.var(F - F_star)
+
+
+@pytest.mark.parametrize("kappa,sign", [(-0.03, 1), (-0.45, -1)])
+def test_certain_model_pushes_slip_toward_the_peak(kappa, sign):
+    """Below the optimal slip more torque; far past it less."""
+    c = _ready()
+    sub = _dry_particles(40, kappa=kappa)
+    u_prev = 1200.0
+    u = np.clip(u_prev + c.actions, 0, VEH.brake_torque_max)
+    F_bar, F_star_bar, P = c.evaluate(sub, u)
+    J = (F_bar - F_star_bar) ** 2 + P
+    tau = c.actions[int(np.argmin(J))]
+    assert np.sign(tau) == sign
+
+
+def test_torque_stays_in_range_and_runs_are_reproducible():
+    from dcee_abs import simulate
+    a = simulate(make_controller("dcee", particles=200), "wet", 3.0, seed=5)
+    b = simulate(make_controller("dcee", particles=200), "wet", 3.0, seed=5)
+    assert np.array_equal(a["torque"], b["torque"])
+    assert a["torque"].min() >= 0 and a["torque"].max() <= VEH.brake_torque_max
+    assert a.estimator is not None and "ctrl_F_bar" in a.signals
+
+
+@pytest.mark.parametrize("kw,needle", [({"M": 1}, "M=1"), ({"cost": "cubic"}, "cubic"),
+                                       ({"actions": (5.0,)}, "actions"),
+                                       ({"sigma_f": 0}, "sigma_f")])
+def test_bad_settings(kw, needle):
+    with pytest.raises(InputError, match=needle):
+        make_controller("dcee", **kw)
