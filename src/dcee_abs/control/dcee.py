@@ -72,7 +72,7 @@ class DCEEController:
     diagnostic_fields: ClassVar[tuple[str, ...]] = (
         "tau", "F_bar", "F_star_bar", "P", "J", "D_est", "kappa_est", "n_eff", "resets")
 
-    def __init__(self, particles: int = 1000, actions=DEFAULT_ACTIONS, M: int = 40,
+    def __init__(self, particles: int = 2000, actions=DEFAULT_ACTIONS, M: int = 40,
                  sigma_f: float = 250.0, cost: str = "squared", retrogressive: bool = True,
                  trigger: str = "innovation", roughening=DEFAULT_ROUGHENING) -> None:
         actions = np.asarray(actions, dtype=float)

@@ -32,7 +32,7 @@ PAPER_STOP_DISTANCE = 24.45
 VARIANTS = {
     "defaults": {},
     "particles=500": {"particles": 500},
-    "particles=2000": {"particles": 2000},
+    "particles=1000": {"particles": 1000},
     "actions=5 (+-50, +-200)": {"actions": (-200.0, -50.0, 0.0, 50.0, 200.0)},
     "actions=9 (+-10..+-800)": {"actions": (-800.0, -200.0, -50.0, -10.0, 0.0, 10.0, 50.0,
                                             200.0, 800.0)},
