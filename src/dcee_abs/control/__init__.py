@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from ..errors import InputError
 from .base import ControlContext, Controller, Measurement, TruthSnapshot
+from .bisection import BisectionController
+from .csp import CSPController
 from .dcee import DCEEController
 from .reference import FullBrakeController, OracleController
 from .slip_law import C_SLIP, slip_tracking_torque
@@ -13,6 +15,8 @@ CONTROLLERS: dict[str, type] = {
     OracleController.name: OracleController,
     FullBrakeController.name: FullBrakeController,
     DCEEController.name: DCEEController,
+    CSPController.name: CSPController,
+    BisectionController.name: BisectionController,
 }
 
 
@@ -37,6 +41,6 @@ def make_controller(name: str, **settings) -> Controller:
         raise InputError(f"controller {name!r}: {exc}") from None
 
 
-__all__ = ["DCEEController", "Controller", "ControlContext", "Measurement", "TruthSnapshot", "OracleController",
+__all__ = ["DCEEController", "CSPController", "BisectionController", "Controller", "ControlContext", "Measurement", "TruthSnapshot", "OracleController",
            "FullBrakeController", "slip_tracking_torque", "C_SLIP", "CONTROLLERS",
            "make_controller"]

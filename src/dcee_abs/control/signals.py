@@ -1,0 +1,130 @@
+"""Signal conditioning for the extremum-seeking baselines (Section V-C).
+
+* :class:`LowPassFilter`: first-order discrete low-pass, exact for a constant
+  input over each period (``alpha = 1 - exp(-2 pi f_c dt)``).
+* :class:`SpeedConditioner`: the paper's filters on the measured speeds (20 Hz on
+  U, 100 Hz on omega), a filtered derivative of the front wheel speed, and from
+  them the slip, the front tyre force and the friction coefficient the baselines
+  seek to maximise.
+
+Friction estimate.  Both baselines need ``mu`` at the front tyres.  Differentiating
+the body speed is hopeless at this noise (0.45 m/s at 1 kHz gives decelerations
+good to about 2 m/s^2 after a 10 Hz filter), but the wheel equation (6) gives the
+tyre force from the known brake torque and the small wheel inertia:
+``R F_x = -u - I_w domega/dt``; the ``I_w domega/dt`` term is only a few N m.
+The normal load is the quasi-static one with the measured force:
+``F_z = (m g |b| + 2 |F_x| h) / (2 L)`` per front tyre.  An ABS ECU knows its
+brake torque, so this is fair to the baselines.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from ..road.tyre import U_FLOOR
+from ..vehicle.params import VehicleParams
+
+
+@dataclass
+class LowPassFilter:
+    """``y_k = y_{k-1} + alpha (x_k - y_{k-1})``, ``alpha = 1 - exp(-2 pi f_c dt)``.
+
+    Parameters
+    ----------
+    cutoff_hz : float
+        Corner frequency [Hz].
+    dt : float
+        Sample period [s].
+    """
+
+    cutoff_hz: float
+    dt: float
+    value: float | None = field(default=None, init=False)
+
+    def __post_init__(self):
+        if not (self.cutoff_hz > 0 and self.dt > 0):
+            raise ValueError(f"cutoff {self.cutoff_hz!r} Hz and dt {self.dt!r} s must be > 0")
+        self.alpha = 1.0 - math.exp(-2.0 * math.pi * self.cutoff_hz * self.dt)
+
+    def reset(self, value: float | None = None) -> None:
+        self.value = value
+
+    def filter(self, x: float) -> float:
+        """Take one sample, return the filtered value (the first sample passes through)."""
+        if self.value is None or not math.isfinite(self.value):
+            self.value = x
+        elif math.isfinite(x):
+            self.value += self.alpha * (x - self.value)
+        return self.value
+
+
+class SpeedConditioner:
+    """Filtered speeds, slip, front tyre force and friction from noisy measurements.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams
+    dt : float
+        Control period [s].
+    f_U, f_omega : float
+        Low-pass corners on U and on the wheel speeds [Hz] (paper: 20, 100).
+    f_derivative : float
+        Corner of the filter on the wheel acceleration [Hz].
+    f_mu : float
+        Corner of the filter on the friction estimate [Hz].
+
+    Attributes
+    ----------
+    U, omega_f : float
+        Filtered speeds [m/s], [rad/s].
+    kappa : float
+        Slip from the filtered speeds [-].
+    kappa_smooth : float
+        The same through a further 20 Hz filter, for decisions on it [-].
+    mu : float
+        Filtered friction estimate of the front tyres [-].
+    Fx : float
+        Front tyre force from ``mu`` and the quasi-static load [N] (negative braking).
+    """
+
+    def __init__(self, vehicle: VehicleParams, dt: float, f_U: float = 20.0,
+                 f_omega: float = 100.0, f_derivative: float = 20.0,
+                 f_mu: float = 10.0) -> None:
+        self.vehicle = vehicle
+        self.dt = dt
+        self.lp_U = LowPassFilter(f_U, dt)
+        self.lp_wf = LowPassFilter(f_omega, dt)
+        self.lp_dwf = LowPassFilter(f_derivative, dt)
+        self.lp_mu = LowPassFilter(f_mu, dt)
+        self.lp_kappa = LowPassFilter(20.0, dt)
+        self.kappa_smooth = 0.0
+        self._wf_prev: float | None = None
+        self.U = self.omega_f = self.domega_f = self.kappa = self.Fx = self.mu = 0.0
+
+    def update(self, y, u_prev: float) -> None:
+        """Take the measurement ``y = [U, omega_f, omega_r]`` and the torque applied since
+        the last one ``u_prev`` [N m]; refresh every estimate."""
+        v = self.vehicle
+        self.U = self.lp_U.filter(float(y[0]))
+        wf = self.lp_wf.filter(float(y[1]))
+        if self._wf_prev is not None:
+            self.domega_f = self.lp_dwf.filter((wf - self._wf_prev) / self.dt)
+        self._wf_prev = wf
+        self.omega_f = wf
+        self.kappa = (wf * v.R - self.U) / max(self.U, U_FLOOR)
+        self.kappa_smooth = self.lp_kappa.filter(self.kappa)
+        # Eq. (6): R F_x = T - I_w domega/dt with T = -u (brake) on the front wheel.
+        Fx_raw = (-u_prev - v.I_w * self.domega_f) / v.R
+        self.mu = self.lp_mu.filter(-Fx_raw / self._load(Fx_raw))
+        self.Fx = -self.mu * self._load(-self.mu * self._load(Fx_raw))
+
+    def _load(self, Fx: float) -> float:
+        """Quasi-static normal load of one front tyre under front force ``Fx`` [N]."""
+        v = self.vehicle
+        return (v.m * v.g * (v.x_G - v.b) + 2.0 * abs(Fx) * v.h) / (2.0 * v.L)
+
+    @property
+    def decel(self) -> float:
+        """Deceleration of the car from the front tyre force [m/s^2] (front-only braking)."""
+        return -2.0 * self.Fx / self.vehicle.m
