@@ -59,14 +59,14 @@ def _nonnegative_float(name):
     return parse
 
 
-def _positive_int(name):
+def _positive_int(name, minimum=2):
     def parse(text):
         try:
             value = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} {text!r} is not an integer") from None
-        if value < 2:
-            raise argparse.ArgumentTypeError(f"{name} {text!r} must be >= 2")
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"{name} {text!r} must be >= {minimum}")
         return value
     return parse
 
@@ -76,6 +76,16 @@ def _build_parser() -> argparse.ArgumentParser:
                      "estimate, compare.")
     parser.add_argument("--version", action="version", version=f"dcee-abs {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    rep = sub.add_parser("reproduce", help="every figure and the table of the paper, from scratch")
+    rep.add_argument("--out", metavar="DIR", default="reproduce",
+                     help="output directory (default ./reproduce)")
+    rep.add_argument("--seeds", type=_positive_int("seed count", 1), default=3,
+                     help="seeds per configuration (default 3)")
+    rep.add_argument("--quick", action="store_true",
+                     help="a small version: one seed, 8 m/s, two sweep speeds")
+    rep.add_argument("--workers", type=_positive_int("workers", 1), default=None,
+                     help="processes (default: one per core)")
 
     run = sub.add_parser("run", help="one straight-line braking manoeuvre")
     run.add_argument("--controller", default="oracle",
@@ -183,6 +193,19 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _cmd_reproduce(args) -> int:
+    from .experiments.reproduce import Plan, default_workers, reproduce
+    from .io import prepare_out_dir
+
+    out = prepare_out_dir(args.out)
+    plan = Plan.quick() if args.quick else Plan.full(args.seeds)
+    written = reproduce(out, plan, args.workers or default_workers(),
+                        log=lambda msg: print(msg, file=sys.stderr))
+    print(f"wrote {len(written)} files to {out}: open {out / 'report.html'}")
+    print((out / "table.md").read_text())
+    return 0
+
+
 def _controller_settings(args) -> dict:
     dcee_only = {"cost": args.cost, "actions": args.actions, "M": args.M,
                  "sigma_f": args.sigma_f}
@@ -282,6 +305,8 @@ def main(argv=None) -> int:
         args = _build_parser().parse_args(argv)
         if args.command == "run":
             return _cmd_run(args)
+        if args.command == "reproduce":
+            return _cmd_reproduce(args)
     except InputError as exc:
         print(f"dcee-abs: error: {exc}", file=sys.stderr)
         return 2

@@ -235,3 +235,21 @@ def estimator_metrics(signals: dict[str, np.ndarray], step_us: np.ndarray) -> di
             last_out = i_switch + int(np.flatnonzero(outside)[-1])
             out["reconverge_time_s"] = float(t[last_out + 1] - t[i_switch])
     return out
+
+
+def friction_tracking_error(signals: dict[str, np.ndarray], settle: float = 0.3,
+                            min_speed: float = LOCK_MIN_SPEED) -> float | None:
+    """Mean of ``mu_peak - |F_x| / F_z`` at the front in steady state [-].
+
+    Steady state: from ``settle`` seconds after the last change of surface under the
+    front axle (or after the start) while the body is faster than ``min_speed``.
+    The paper claims at most 0.02 (Section V-B).  None when no sample qualifies.
+    """
+    t = signals["time"]
+    changes = np.flatnonzero(np.diff(signals["surface_D"]) != 0)
+    t0 = (t[changes[-1] + 1] if changes.size else 0.0) + settle
+    steady = (t >= t0) & (signals["U"] > min_speed)
+    if not steady.any():
+        return None
+    gap = (signals["peak_front"] - np.abs(signals["Fx_front"]))[steady] / signals["Fz_front"][steady]
+    return float(np.mean(gap))

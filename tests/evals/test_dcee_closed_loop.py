@@ -4,26 +4,16 @@ The default suite runs one dry stop; ``pytest -m slow`` runs every surface,
 the changing roads and the speed sweep over several seeds.
 """
 
-import numpy as np
 import pytest
 
 from dcee_abs import DRY, WET, DistanceSwitchRoad, TimeSwitchRoad, make_controller, simulate
+from dcee_abs.metrics import friction_tracking_error
 
 MPH = 0.44704
 
 
 def _run(road, v0=20.0, seed=0):
     return simulate(make_controller("dcee"), road, v0, seed=seed)
-
-
-def _tracking_error(r):
-    """Mean of mu_peak - |F_x| / F_z at the front, 0.3 s after the last change, above 2 m/s."""
-    s = r.signals
-    changes = np.flatnonzero(np.diff(s["surface_D"]) != 0)
-    t0 = (r.time[changes[-1] + 1] if changes.size else 0.0) + 0.3
-    steady = (r.time >= t0) & (s["U"] > 2.0)
-    return float(np.mean((s["peak_front"] - np.abs(s["Fx_front"]))[steady]
-                         / s["Fz_front"][steady]))
 
 
 def test_dcee_dry_stop_no_lock_within_five_percent():
@@ -47,7 +37,7 @@ def test_dcee_fixed_surfaces(surface, seed):
 def test_dcee_dry_to_wet_no_lock_and_tracks_the_peak(road, seed):
     r = _run(road, seed=seed)
     assert r.metrics.wheel_lock_s == 0.0
-    assert _tracking_error(r) <= 0.02          # the paper's steady-state claim
+    assert friction_tracking_error(r.signals) <= 0.02          # the paper's steady-state claim
 
 
 @pytest.mark.slow

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -27,3 +28,11 @@ def table(header, rows) -> str:
     out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     out += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
     return "\n".join(out)
+
+
+def write_lines(path, lines) -> None:
+    """Write a generated Markdown file atomically and echo it."""
+    from ..io import atomic_path
+    with atomic_path(os.path.abspath(path)) as tmp:
+        tmp.write_text("\n".join(lines))
+    print("\n".join(lines))

@@ -14,8 +14,7 @@ import sys
 import numpy as np
 
 from .. import make_controller, simulate
-from ..io import atomic_path
-from .common import run_parallel, table
+from .common import run_parallel, table, write_lines
 
 CONTROLLERS = ("dcee", "csp", "bisection", "oracle")
 SURFACES = ("dry", "wet", "snow")
@@ -89,10 +88,7 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     args = ap.parse_args(argv)
     grid, wall = compare(args.seeds, args.workers)
-    lines = report(grid, args.seeds, wall, args.workers)
-    with atomic_path(os.path.abspath(args.out)) as tmp:
-        tmp.write_text("\n".join(lines))
-    print("\n".join(lines))
+    write_lines(args.out, report(grid, args.seeds, wall, args.workers))
     return 0
 
 
