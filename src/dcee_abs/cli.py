@@ -87,6 +87,16 @@ def _build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--workers", type=_positive_int("workers", 1), default=None,
                      help="processes (default: one per core)")
 
+    sw = sub.add_parser("sweep", help="a Monte Carlo campaign from a TOML file")
+    sw.add_argument("campaign", metavar="CAMPAIGN.toml")
+    sw.add_argument("--out", metavar="DIR", required=True, help="results directory")
+    sw.add_argument("--workers", type=_positive_int("workers", 1), default=None,
+                    help="local processes (default: one per core)")
+    sw.add_argument("--scheduler", metavar="ADDRESS",
+                    help="submit to a Dask distributed scheduler, e.g. tcp://10.0.0.5:8786")
+    swr = sub.add_parser("sweep-report", help="summary table and plots of a sweep")
+    swr.add_argument("dir", metavar="DIR")
+
     run = sub.add_parser("run", help="one straight-line braking manoeuvre")
     run.add_argument("--controller", default="oracle",
                      help=f"brake controller: {', '.join(sorted(CONTROLLERS))} (default oracle)")
@@ -190,6 +200,22 @@ def _cmd_run(args) -> int:
             print(_estimator_table(summary["estimator"]))
         if out is not None:
             print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def _cmd_sweep(args) -> int:
+    import os
+
+    from .experiments.sweep import load_campaign, run_campaign
+    from .io import prepare_out_dir
+
+    campaign = load_campaign(args.campaign)
+    out = prepare_out_dir(args.out)
+    if args.scheduler and args.workers:
+        raise InputError("--workers is for local runs; the Dask cluster has its own")
+    path = run_campaign(campaign, out, workers=args.workers or os.cpu_count() or 1,
+                        scheduler=args.scheduler)
+    print(f"wrote {path} ({len(campaign.cells)} runs); summary: dcee-abs sweep-report {out}")
     return 0
 
 
@@ -307,6 +333,13 @@ def main(argv=None) -> int:
             return _cmd_run(args)
         if args.command == "reproduce":
             return _cmd_reproduce(args)
+        if args.command == "sweep":
+            return _cmd_sweep(args)
+        if args.command == "sweep-report":
+            from .experiments.sweep import sweep_report
+            written = sweep_report(args.dir)
+            print("wrote " + ", ".join(str(p) for p in written))
+            return 0
     except InputError as exc:
         print(f"dcee-abs: error: {exc}", file=sys.stderr)
         return 2

@@ -1,0 +1,347 @@
+"""Monte Carlo campaigns: a TOML grid of runs, local processes or a Dask cluster.
+
+Campaign file (all top-level keys; ``docs/campaign.example.toml`` is a full example)::
+
+    controllers = ["dcee", "csp", "bisection", "oracle"]
+    surfaces    = ["dry", "wet", "snow", "8,1.5,0.9,-1", "dry->wet@0.5s", "dry->wet@9m"]
+    speeds      = [10.0, 20.0]            # initial speeds [m/s]
+    seeds       = [0, 1, 2]
+    t_max       = 30.0                    # optional: longest run [s]
+    timeseries  = false                   # optional: also write each run's time series
+
+    [settings.dcee]                       # optional: keyword settings per controller
+    particles = 1000
+
+A surface is a preset, ``B,C,D,E``, or a change ``A->B@Ts`` (in time, seconds) or
+``A->B@Xm`` (in distance travelled by the front axle, metres).
+
+Seeds: the cell with seed ``s`` runs with ``numpy.random.SeedSequence(s)``, which
+:func:`~dcee_abs.simulate` spawns into its sensor, estimator and controller
+streams.  A cell's result therefore depends only on its own settings, never on
+which worker ran it or in what order; every controller of one seed sees the
+same sensor noise (common random numbers); and a row is reproduced exactly by
+``dcee-abs run --seed s`` with the same settings.
+
+Output in ``--out DIR``: ``runs/<cell>.json`` written atomically as each run
+finishes (a crash or Ctrl-C loses only the runs in flight; starting again skips
+what is there), then ``runs.parquet`` with one row per run (every metric of
+``run --json``, the estimator's figures flattened as ``estimator.*``, and the
+cell's settings).  With ``timeseries = true``, ``timeseries/<cell>.parquet``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+import sys
+import time
+import tomllib
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..control import CONTROLLERS, make_controller
+from ..errors import InputError
+from ..io import atomic_path
+from ..road import DistanceSwitchRoad, TimeSwitchRoad, parse_surface
+
+KEYS = {"controllers", "surfaces", "speeds", "seeds", "t_max", "timeseries", "settings"}
+_SWITCH = re.compile(r"^\s*(?P<a>[^>]+?)\s*->\s*(?P<b>[^@]+?)\s*@\s*(?P<x>[-+0-9.eE]+)\s*"
+                     r"(?P<unit>s|m)\s*$")
+
+
+def parse_road(text: str):
+    """A road from ``dry``, ``B,C,D,E``, ``A->B@Ts`` or ``A->B@Xm``."""
+    m = _SWITCH.match(text)
+    if not m:
+        return parse_surface(text)
+    a, b = parse_surface(m["a"]), parse_surface(m["b"])
+    try:
+        x = float(m["x"])
+    except ValueError:
+        raise InputError(f"surface {text!r}: {m['x']!r} is not a number") from None
+    return TimeSwitchRoad(a, b, x) if m["unit"] == "s" else DistanceSwitchRoad(a, b, x)
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One run of a campaign."""
+
+    controller: str
+    surface: str
+    speed: float
+    seed: int
+    settings: tuple = ()
+    t_max: float | None = None
+    timeseries: bool = False
+
+    @property
+    def key(self) -> str:
+        """A stable file name: readable parts and a hash of everything."""
+        text = json.dumps([self.controller, self.surface, self.speed, self.seed,
+                           list(map(list, self.settings)), self.t_max], sort_keys=True)
+        digest = hashlib.sha1(text.encode()).hexdigest()[:10]
+        slug = re.sub(r"[^A-Za-z0-9.]+", "_", self.surface).strip("_")
+        return f"{self.controller}-{slug}-{self.speed:g}-{self.seed}-{digest}"
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """A validated campaign: its cells in a fixed order."""
+
+    cells: tuple[Cell, ...]
+    source: dict = field(default_factory=dict)
+
+
+def _fail(key, value, why):
+    raise InputError(f"campaign key {key!r} = {value!r}: {why}")
+
+
+def load_campaign(path) -> Campaign:
+    """Read and validate a campaign file.
+
+    Raises
+    ------
+    InputError
+        Naming the bad key and value.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"campaign file {str(path)!r} does not exist") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"campaign file {str(path)!r} is not valid TOML: {exc}") from None
+    for key in data:
+        if key not in KEYS:
+            _fail(key, data[key], f"unknown key (known: {', '.join(sorted(KEYS))})")
+    for key in ("controllers", "surfaces", "speeds", "seeds"):
+        if key not in data:
+            raise InputError(f"campaign key {key!r} is missing")
+        if not isinstance(data[key], list) or not data[key]:
+            _fail(key, data[key], "must be a non-empty list")
+    for c in data["controllers"]:
+        if c not in CONTROLLERS:
+            _fail("controllers", c, f"unknown controller (known: {', '.join(sorted(CONTROLLERS))})")
+    for s in data["surfaces"]:
+        if not isinstance(s, str):
+            _fail("surfaces", s, "must be a string")
+        try:
+            parse_road(s)
+        except InputError as exc:
+            _fail("surfaces", s, str(exc))
+    for v in data["speeds"]:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+            _fail("speeds", v, "speeds must be numbers > 0 [m/s]")
+    for s in data["seeds"]:
+        if isinstance(s, bool) or not isinstance(s, int) or s < 0:
+            _fail("seeds", s, "seeds must be integers >= 0")
+    t_max = data.get("t_max")
+    if t_max is not None and (isinstance(t_max, bool) or not isinstance(t_max, (int, float))
+                              or not t_max > 0):
+        _fail("t_max", t_max, "must be a number > 0 [s]")
+    timeseries = data.get("timeseries", False)
+    if not isinstance(timeseries, bool):
+        _fail("timeseries", timeseries, "must be true or false")
+    settings = data.get("settings", {})
+    if not isinstance(settings, dict):
+        _fail("settings", settings, "must be a table of tables, one per controller")
+    for c, kw in settings.items():
+        if c not in data["controllers"]:
+            _fail(f"settings.{c}", kw, "not one of the campaign's controllers")
+        if not isinstance(kw, dict):
+            _fail(f"settings.{c}", kw, "must be a table of keyword settings")
+        try:
+            make_controller(c, **kw)
+        except InputError as exc:
+            _fail(f"settings.{c}", kw, str(exc))
+    cells = tuple(
+        Cell(c, s, float(v), int(seed), tuple(sorted(settings.get(c, {}).items())),
+             None if t_max is None else float(t_max), timeseries)
+        for c in data["controllers"] for s in data["surfaces"] for v in data["speeds"]
+        for seed in data["seeds"])
+    return Campaign(cells, data)
+
+
+def run_cell(cell: Cell) -> dict:
+    """Run one cell; return its flat row (and the time series if asked)."""
+    from .. import simulate
+    controller = make_controller(cell.controller, **dict(cell.settings))
+    r = simulate(controller, parse_road(cell.surface), cell.speed,
+                 seed=np.random.SeedSequence(cell.seed), t_max=cell.t_max)
+    row = {"cell": cell.key, "cell_controller": cell.controller, "cell_surface": cell.surface,
+           "cell_speed_mps": cell.speed, "cell_seed": cell.seed,
+           "cell_settings": json.dumps(dict(cell.settings), sort_keys=True)}
+    summary = r.summary()
+    estimator = summary.pop("estimator", None) or {}
+    row.update(summary)
+    for k, v in estimator.items():
+        row[f"estimator.{k}"] = json.dumps(v) if isinstance(v, list) else v
+    out = {"row": row}
+    if cell.timeseries:
+        out["timeseries"] = {k: v.tolist() for k, v in r.signals.items()}
+    return out
+
+
+def _save(out: Path, cell: Cell, result: dict) -> None:
+    if "timeseries" in result:
+        import pandas as pd
+        (out / "timeseries").mkdir(exist_ok=True)
+        with atomic_path(out / "timeseries" / f"{cell.key}.parquet") as tmp:
+            pd.DataFrame(result["timeseries"]).to_parquet(tmp, index=False)
+    with atomic_path(out / "runs" / f"{cell.key}.json") as tmp:
+        tmp.write_text(json.dumps(result["row"], default=float))
+
+
+def _require_pandas():
+    try:
+        import pandas  # noqa: F401
+        import pyarrow  # noqa: F401
+    except ImportError:
+        raise InputError("sweep writes Parquet: pip install 'dcee-abs[data]'") from None
+
+
+class _Progress:
+    def __init__(self, total: int, done: int, stream=sys.stderr):
+        self.total, self.done, self.start_done = total, done, done
+        self.t0 = time.time()
+        self.stream = stream
+
+    def tick(self, n=1):
+        self.done += n
+        ran = self.done - self.start_done
+        elapsed = time.time() - self.t0
+        left = elapsed / ran * (self.total - self.done) if ran else float("nan")
+        bar = "#" * int(30 * self.done / max(self.total, 1))
+        self.stream.write(f"\r[{bar:<30}] {self.done}/{self.total} runs, {elapsed:.0f} s, "
+                          f"about {left:.0f} s left  ")
+        self.stream.flush()
+
+
+def run_campaign(campaign: Campaign, out, workers: int = 1, scheduler: str | None = None,
+                 log=lambda msg: print(msg, file=sys.stderr)) -> Path:
+    """Run every cell not yet done; write ``runs.parquet``; return its path."""
+    _require_pandas()
+    out = Path(out)
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    todo = [c for c in campaign.cells if not (out / "runs" / f"{c.key}.json").exists()]
+    done = len(campaign.cells) - len(todo)
+    log(f"sweep: {len(campaign.cells)} runs, {done} already done, {len(todo)} to run"
+        + (f" on {scheduler}" if scheduler else f" on {workers} local worker(s)"))
+    progress = _Progress(len(campaign.cells), done)
+    try:
+        if todo:
+            if scheduler:
+                _run_dask(todo, out, scheduler, progress)
+            else:
+                _run_local(todo, out, workers, progress)
+    except KeyboardInterrupt:
+        n = len(list((out / "runs").glob("*.json")))
+        sys.stderr.write("\n")
+        log(f"sweep: interrupted: {n} of {len(campaign.cells)} runs saved in {out}; "
+            "run the same command again to finish")
+        raise
+    sys.stderr.write("\n")
+    return consolidate(out, campaign)
+
+
+def _run_local(todo, out, workers, progress):
+    with ProcessPoolExecutor(workers) as pool:
+        pending = {pool.submit(run_cell, c): c for c in todo}
+        try:
+            while pending:
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for f in finished:
+                    _save(out, pending.pop(f), f.result())
+                    progress.tick()
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+
+
+def _run_dask(todo, out, address, progress):
+    try:
+        from dask.distributed import Client, as_completed
+    except ImportError:
+        raise InputError("--scheduler needs Dask: pip install 'dcee-abs[dask]'") from None
+    try:
+        client = Client(address, timeout="10s")
+    except OSError as exc:
+        raise InputError(f"cannot reach the Dask scheduler at {address!r}: {exc}") from None
+    try:
+        futures = {client.submit(run_cell, c, pure=False, key=f"dcee-abs-{c.key}"): c for c in todo}
+        for f in as_completed(futures):
+            _save(out, futures[f], f.result())
+            progress.tick()
+    finally:
+        client.close()
+
+
+def consolidate(out, campaign: Campaign | None = None) -> Path:
+    """Gather ``runs/*.json`` into ``runs.parquet`` (campaign order when given)."""
+    import pandas as pd
+    out = Path(out)
+    rows = {}
+    for p in sorted((out / "runs").glob("*.json")):
+        row = json.loads(p.read_text())
+        rows[row["cell"]] = row
+    if campaign is not None:
+        order = [c.key for c in campaign.cells if c.key in rows]
+    else:
+        order = sorted(rows)
+    frame = pd.DataFrame([rows[k] for k in order])
+    with atomic_path(out / "runs.parquet") as tmp:
+        frame.to_parquet(tmp, index=False)
+    return out / "runs.parquet"
+
+
+def sweep_report(out) -> list[Path]:
+    """Summary table and distance-ratio distributions of a finished sweep."""
+    _require_pandas()
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pandas as pd
+
+    from ..io import save_figure
+    from .common import table
+
+    out = Path(out)
+    path = out / "runs.parquet"
+    if not path.exists():
+        if not (out / "runs").is_dir():
+            raise InputError(f"{str(out)!r} holds no sweep (no runs.parquet, no runs/)")
+        consolidate(out)
+    df = pd.read_parquet(path)
+    rows = []
+    for (c, s), g in df.groupby(["cell_controller", "cell_surface"], sort=False):
+        ratio = g["distance_ratio"].astype(float)
+        rows.append([c, s, len(g), f"{ratio.mean():.4f}", f"{ratio.std(ddof=0):.4f}",
+                     f"{ratio.max():.4f}", f"{g['wheel_lock_s'].max():.3f}",
+                     f"{g['stop_distance_m'].mean():.2f}"])
+    lines = [f"# Sweep report: {out}", "", f"{len(df)} runs.", "",
+             table(["controller", "surface", "runs", "ratio mean", "ratio sd", "ratio worst",
+                    "lock s worst", "distance m mean"], rows), ""]
+    report = out / "summary.md"
+    with atomic_path(report) as tmp:
+        tmp.write_text("\n".join(lines))
+    surfaces = list(dict.fromkeys(df["cell_surface"]))
+    controllers = list(dict.fromkeys(df["cell_controller"]))
+    fig, axes = plt.subplots(1, len(surfaces), figsize=(4 * len(surfaces), 4),
+                             constrained_layout=True, squeeze=False)
+    for ax, s in zip(axes[0], surfaces):
+        data = [df[(df.cell_surface == s) & (df.cell_controller == c)]["distance_ratio"].astype(float)
+                for c in controllers]
+        ax.boxplot(data, tick_labels=controllers)
+        ax.set_title(s)
+        ax.grid(True, axis="y", alpha=0.3)
+    axes[0, 0].set_ylabel("stop distance / bound [-]")
+    png = out / "ratio_distributions.png"
+    save_figure(fig, png)
+    plt.close(fig)
+    print("\n".join(lines))
+    return [report, png]

@@ -1,0 +1,123 @@
+"""dcee-abs sweep: local processes, a Dask LocalCluster, resume, bad campaign files."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from dcee_abs.cli import RUN_JSON_KEYS, main
+
+pd = pytest.importorskip("pandas")
+
+CAMPAIGN = """
+controllers = ["oracle", "none"]
+surfaces = ["dry", "wet->snow@0.2s", "8,1.5,0.9,-1"]
+speeds = [2.5, 3.5]
+seeds = [0, 1]
+"""
+TIMING = ["controller_step_us_median", "controller_step_us_p99"]
+
+
+def _rows(out):
+    frame = pd.read_parquet(out / "runs.parquet")
+    return frame.drop(columns=[c for c in frame.columns if c in TIMING or "step_us" in c])
+
+
+@pytest.fixture(scope="module")
+def campaign(tmp_path_factory):
+    path = tmp_path_factory.mktemp("camp") / "c.toml"
+    path.write_text(CAMPAIGN)
+    return path
+
+
+@pytest.fixture(scope="module")
+def local(campaign, tmp_path_factory):
+    out = tmp_path_factory.mktemp("local")
+    assert main(["sweep", str(campaign), "--out", str(out), "--workers", "2"]) == 0
+    return out
+
+
+def test_local_sweep_rows(local):
+    rows = pd.read_parquet(local / "runs.parquet")
+    assert len(rows) == 2 * 3 * 2 * 2
+    assert set(RUN_JSON_KEYS) <= set(rows.columns)
+    assert {"cell_controller", "cell_surface", "cell_speed_mps", "cell_seed"} <= set(rows.columns)
+    # A row is what `dcee-abs run` gives for the same cell.
+    r = rows[(rows.cell_controller == "none") & (rows.cell_surface == "dry")
+              & (rows.cell_speed_mps == 3.5) & (rows.cell_seed == 1)].iloc[0]
+    from dcee_abs import make_controller, simulate
+    again = simulate(make_controller("none"), "dry", 3.5, seed=1).metrics
+    assert r["stop_distance_m"] == again.stop_distance_m
+
+
+def test_sweep_report(local, capsys):
+    assert main(["sweep-report", str(local)]) == 0
+    assert (local / "summary.md").read_text().count("| oracle |") == 3
+    assert (local / "ratio_distributions.png").stat().st_size > 0
+
+
+def test_dask_local_cluster_gives_identical_rows(campaign, local, tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        out = tmp_path / "dask"
+        assert main(["sweep", str(campaign), "--out", str(out),
+                     "--scheduler", cluster.scheduler_address]) == 0
+    pd.testing.assert_frame_equal(_rows(out), _rows(local))
+
+
+def test_resume_runs_only_what_is_missing(campaign, local, tmp_path, capsys):
+    import shutil
+    out = tmp_path / "resume"
+    shutil.copytree(local, out)
+    victims = sorted((out / "runs").glob("*.json"))[:3]
+    for v in victims:
+        v.unlink()
+    (out / "runs.parquet").unlink()
+    assert main(["sweep", str(campaign), "--out", str(out), "--workers", "1"]) == 0
+    assert "21 already done, 3 to run" in capsys.readouterr().err
+    pd.testing.assert_frame_equal(_rows(out), _rows(local))
+
+
+def test_interrupted_sweep_loses_only_runs_in_flight(campaign, local, tmp_path):
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-m", "dcee_abs.cli", "sweep", str(campaign),
+                             "--out", str(out), "--workers", "1"],
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list((out / "runs").glob("*.json"))) < 3:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "Traceback" not in err and "run the same command" in err
+    saved = list((out / "runs").glob("*.json"))
+    assert 3 <= len(saved) < 24
+    for p in saved:
+        json.loads(p.read_text())                    # every saved run is whole
+    assert not list((out / "runs").glob(".*tmp"))
+    assert main(["sweep", str(campaign), "--out", str(out), "--workers", "2"]) == 0
+    pd.testing.assert_frame_equal(_rows(out), _rows(local))
+
+
+@pytest.mark.parametrize("text,needle", [
+    (CAMPAIGN + "\nspeed = 3\n", "'speed'"),
+    (CAMPAIGN.replace('"dry"', '"ice"'), "'ice'"),
+    (CAMPAIGN.replace("2.5, 3.5", "-1.0"), "'speeds' = -1.0"),
+    (CAMPAIGN.replace("0, 1", "0, 1.5"), "'seeds' = 1.5"),
+    (CAMPAIGN.replace('"oracle", "none"', '"pid"'), "'pid'"),
+    (CAMPAIGN.replace("wet->snow@0.2s", "wet->snow@-1s"), "-1"),
+    (CAMPAIGN + "\n[settings.oracle]\nc = -5\n", "settings.oracle"),
+    (CAMPAIGN + "\n[settings.csp]\namplitude = 0.01\n", "settings.csp"),
+    ("controllers = [\"oracle\"]\n", "'surfaces' is missing"),
+    ("controllers = [", "not valid TOML"),
+])
+def test_bad_campaign_file(tmp_path, capsys, text, needle):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err, err
