@@ -87,6 +87,9 @@ def _build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--workers", type=_positive_int("workers", 1), default=None,
                      help="processes (default: one per core)")
 
+    bench = sub.add_parser("bench", help="controller step time, plant speed, a whole stop")
+    bench.add_argument("--json", action="store_true", help="print one JSON object")
+
     sw = sub.add_parser("sweep", help="a Monte Carlo campaign from a TOML file")
     sw.add_argument("campaign", metavar="CAMPAIGN.toml")
     sw.add_argument("--out", metavar="DIR", required=True, help="results directory")
@@ -201,6 +204,18 @@ def _cmd_run(args) -> int:
         if out is not None:
             print("wrote " + ", ".join(str(p) for p in written))
     return 0
+
+
+def _cmd_bench(args, argv) -> int:
+    import os
+    pinned = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    if any(os.environ.get(k) != v for k, v in pinned.items()):
+        # Thread pools are sized when numpy loads: start again with one thread each.
+        argv = sys.argv[1:] if argv is None else list(argv)
+        os.execve(sys.executable, [sys.executable, "-m", "dcee_abs.cli", *argv],
+                  {**os.environ, **pinned})
+    from .experiments.bench import main as bench_main
+    return bench_main(as_json=args.json)
 
 
 def _cmd_sweep(args) -> int:
@@ -335,6 +350,8 @@ def main(argv=None) -> int:
             return _cmd_reproduce(args)
         if args.command == "sweep":
             return _cmd_sweep(args)
+        if args.command == "bench":
+            return _cmd_bench(args, argv)
         if args.command == "sweep-report":
             from .experiments.sweep import sweep_report
             written = sweep_report(args.dir)

@@ -220,18 +220,7 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
         out = plant.evaluate(t, s, u_prev)
         y = sensors.measure(s, rng_sensors)
         front_surface = road.surfaces_at(t, *plant.road_positions(s))[0]
-        truth = None
-        if needs_truth:
-            ds = out.dstate
-            # dV/dt at the front patch, from the body accelerations (small terms kept).
-            cp, sp = math.cos(s[StateIndex.PHI]), math.sin(s[StateIndex.PHI])
-            dV = (ds[StateIndex.U] * cp + ds[StateIndex.W] * sp
-                  - s[StateIndex.Q] * (s[StateIndex.U] * sp - s[StateIndex.W] * cp))
-            truth = TruthSnapshot(U=s[StateIndex.U], V_front=float(out.V[0]), dV_front=float(dV),
-                                  omega_front=float(s[StateIndex.OMEGA_1]),
-                                  kappa_front=float(out.kappa[0]), Fz_front=float(out.Fz[0]),
-                                  Fx_front=float(out.Fx[0]),
-                                  surface_front=front_surface)
+        truth = _truth_snapshot(s, out, front_surface) if needs_truth else None
         if observer is not None:
             t0 = time.perf_counter_ns()
             post = observer.reset(y, rng_estimator) if k == 0 else observer.step(y, u_prev)
@@ -295,6 +284,19 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
         settings["particles"] = getattr(watched, "n", None)
     return SimulationResult(time=signals["time"], signals=signals, metrics=metrics, bound=bound,
                             settings=settings, step_us=step_us, estimator=estimator)
+
+
+def _truth_snapshot(s, out, front_surface) -> TruthSnapshot:
+    """The true front-axle state, for the oracle."""
+    ds = out.dstate
+    # dV/dt at the front patch, from the body accelerations (small terms kept).
+    cp, sp = math.cos(s[StateIndex.PHI]), math.sin(s[StateIndex.PHI])
+    dV = (ds[StateIndex.U] * cp + ds[StateIndex.W] * sp
+          - s[StateIndex.Q] * (s[StateIndex.U] * sp - s[StateIndex.W] * cp))
+    return TruthSnapshot(U=float(s[StateIndex.U]), V_front=float(out.V[0]), dV_front=float(dV),
+                         omega_front=float(s[StateIndex.OMEGA_1]), kappa_front=float(out.kappa[0]),
+                         Fz_front=float(out.Fz[0]), Fx_front=float(out.Fx[0]),
+                         surface_front=front_surface)
 
 
 def _estimator_log(observer, n_max):

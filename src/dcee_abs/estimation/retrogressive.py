@@ -81,13 +81,18 @@ class InnovationTrigger:
     refractory_steps: int = 100
     _nis: deque = field(default_factory=deque, init=False)
     _quiet: int = field(default=0, init=False)
+    _limit: float = field(default=float("inf"), init=False)
 
     name = "innovation"
     needs_P = False
 
+    def __post_init__(self):
+        self._limit = float(chi2.ppf(1 - self.alpha, 3 * self.window))
+
     def reset(self) -> None:
         self._nis = deque()
         self._quiet = self.refractory_steps
+        self._limit = float(chi2.ppf(1 - self.alpha, 3 * self.window))
 
     def fires(self, P: float, *, states: np.ndarray, weights: np.ndarray, y: np.ndarray,
               variance: np.ndarray, **_) -> bool:
@@ -102,8 +107,7 @@ class InnovationTrigger:
         if self._quiet > 0:
             self._quiet -= 1
             return False
-        if len(self._nis) == self.window and sum(self._nis) > chi2.ppf(1 - self.alpha,
-                                                                        3 * self.window):
+        if len(self._nis) == self.window and sum(self._nis) > self._limit:
             self._nis.clear()
             self._quiet = self.refractory_steps
             return True

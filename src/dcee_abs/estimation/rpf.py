@@ -123,6 +123,7 @@ class RegularizedParticleFilter:
             trigger = TRIGGERS[trigger]()
         self.trigger = trigger
         self.particles: ParticleSet | None = None
+        self._post: Posterior | None = None
         self._rng: np.random.Generator | None = None
         self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
         self._resets = 0
@@ -206,7 +207,7 @@ class RegularizedParticleFilter:
             w = ps.weights
             n_eff = 1.0 / float(w @ w)
             K_o = self.threshold.gain(float(w @ ps.values[:, COL["D"]]))
-        post = self.posterior()
+        post = self._post = self._summarise()
         self._diag = {"n_eff": n_eff, "K_o": K_o, "resampled": float(resampled),
                       "acceptance": acceptance, "P": 0.0 if P is None or P != P else P,
                       "reset": float(reset), "resets": float(self._resets),
@@ -242,7 +243,10 @@ class RegularizedParticleFilter:
         return physical(values)
 
     def posterior(self) -> Posterior:
-        """The current belief (mean, spread, extremes, N_eff, particles)."""
+        """The current belief (mean, spread, extremes, N_eff, particles), as of the last step."""
+        return self._post
+
+    def _summarise(self) -> Posterior:
         ps = self.particles
         w = ps.weights
         mean = w @ ps.values
