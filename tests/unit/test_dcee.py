@@ -75,3 +75,19 @@ def test_torque_stays_in_range_and_runs_are_reproducible():
 def test_bad_settings(kw, needle):
     with pytest.raises(InputError, match=needle):
         make_controller("dcee", **kw)
+
+
+@pytest.mark.parametrize("retrogressive", [True, False])
+def test_persistent_force_gap_requests_a_reset(retrogressive):
+    c = _ready(retrogressive=retrogressive)
+    for k in range(200):
+        c._watch_gap(0.2 + k * 1e-3, F_bar=4000.0, F_star_bar=6000.0)   # a 33 % gap
+        if c.filter._reset_requested:
+            break
+    assert c.filter._reset_requested == retrogressive
+    if retrogressive:
+        assert 48 <= k <= 51                         # after 50 ms of gap (one from _ready)
+    d = _ready()
+    for k in range(200):                             # near the peak: no request
+        d._watch_gap(0.2 + k * 1e-3, F_bar=5990.0, F_star_bar=6000.0)
+    assert not d.filter._reset_requested

@@ -280,3 +280,22 @@ def test_filter_is_deterministic_under_a_seed():
 def test_unknown_trigger_rejected():
     with pytest.raises(ValueError, match="'sometimes'"):
         RegularizedParticleFilter(VEH, 10, trigger="sometimes")
+
+
+def test_requested_reset_redraws_parameters_and_keeps_states():
+    f = RegularizedParticleFilter(VEH, 300, trigger=None)
+    y = np.array([20.0, 68.9, 68.9])
+    f.reset(y, np.random.default_rng(3))
+    for _ in range(5):
+        f.step(y, 0.0)
+    before = f.particles.values.copy()
+    f.request_reset()
+    model_states = f.model.predict(before, 0.0)[:, :3]
+    f.step(y, 0.0)
+    assert f.diagnostics["reset"] == 1.0 and f.diagnostics["resets"] == 1.0
+    # States carried through the prediction untouched by the reset (unless resampled).
+    if not f.diagnostics["resampled"]:
+        assert np.allclose(f.particles.values[:, :3], model_states)
+    assert not np.allclose(f.particles.values[:, 3:], before[:, 3:])
+    f.step(y, 0.0)
+    assert f.diagnostics["reset"] == 0.0            # one request, one reset

@@ -39,6 +39,8 @@ from .base import ControlContext, Measurement
 DEFAULT_ACTIONS = (-400.0, -100.0, -25.0, 0.0, 25.0, 100.0, 400.0)
 #: Smallest regularisation jitter [U, omega_f, omega_r, B, C, D, E] (see docs/dcee.md).
 DEFAULT_ROUGHENING = (0.0, 0.0, 0.0, 0.1, 0.01, 0.01, 0.1)
+#: Force-gap reset: (relative gap (F*_bar - F_bar) / F*_bar, seconds it must last).
+DEFAULT_GAP_RESET = (0.15, 0.05)
 
 
 class DCEEController:
@@ -65,6 +67,15 @@ class DCEEController:
         Smallest jitter standard deviation of the filter's regularisation per
         component (units of ``[U, omega_f, omega_r, B, C, D, E]``), or None for
         the paper's pure ``h_opt`` kernel.
+    gap_reset : (float, float) or None
+        ``(g, T)``: when the chosen action's predicted force stays below its
+        predicted peak by more than the fraction ``g`` for ``T`` seconds, the
+        filter's belief about the peak must be wrong (near the optimum the gap is
+        a fraction of a percent), and retrogressive resampling is requested.  It
+        catches a road change that leaves the wheel speeds unsurprised (the
+        controller backs the torque off at once), which the innovation test
+        misses.  Not before 0.1 s, nor within 0.1 s of a reset; off with
+        retrogressive resampling.  None: off.
     """
 
     name: ClassVar[str] = "dcee"
@@ -74,7 +85,8 @@ class DCEEController:
 
     def __init__(self, particles: int = 2000, actions=DEFAULT_ACTIONS, M: int = 40,
                  sigma_f: float = 250.0, cost: str = "squared", retrogressive: bool = True,
-                 trigger: str = "innovation", roughening=DEFAULT_ROUGHENING) -> None:
+                 trigger: str = "innovation", roughening=DEFAULT_ROUGHENING,
+                 gap_reset: tuple[float, float] | None = DEFAULT_GAP_RESET) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
             raise ValueError(f"actions {actions!r} must be two or more finite increments")
@@ -92,6 +104,9 @@ class DCEEController:
         self.retrogressive = bool(retrogressive)
         self.trigger = trigger
         self.roughening = roughening
+        if gap_reset is not None and not (0 < gap_reset[0] < 1 and gap_reset[1] > 0):
+            raise ValueError(f"gap_reset {gap_reset!r} must be (fraction in (0, 1), seconds > 0)")
+        self.gap_reset = gap_reset
         self.filter: RegularizedParticleFilter | None = None
         self._resampler = StratifiedResampler()
         self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
@@ -101,7 +116,7 @@ class DCEEController:
         return (f"{self.particles} particles, actions {tuple(float(a) for a in self.actions)} "
                 f"N m, M={self.M}, sigma_f={self.sigma_f:g} N, cost={self.cost}, "
                 f"roughening={self.roughening}, retrogressive="
-                f"{self.trigger if self.retrogressive else 'off'}")
+                f"{self.trigger if self.retrogressive else 'off'}, gap_reset={self.gap_reset}")
 
     @property
     def diagnostics(self):
@@ -122,6 +137,8 @@ class DCEEController:
             else None)
         self._u = 0.0
         self._P: float | None = None
+        self._gap_time = 0.0
+        self._last_reset_t = 0.0
 
     def step(self, measurement: Measurement) -> float:
         f = self.filter
@@ -140,6 +157,7 @@ class DCEEController:
         a = int(np.argmin(J))
         self._P = float(P[a])
         self._u = float(u[a])
+        self._watch_gap(measurement.t, float(F_bar[a]), float(F_star_bar[a]))
         mean = post.mean
         self._diag = {"tau": float(u[a] - u_prev), "F_bar": float(F_bar[a]),
                       "F_star_bar": float(F_star_bar[a]), "P": self._P, "J": float(J[a]),
@@ -148,6 +166,22 @@ class DCEEController:
                                           - mean[COL["U"]]) / max(mean[COL["U"]], 0.5)),
                       "n_eff": f.diagnostics["n_eff"], "resets": f.diagnostics["resets"]}
         return self._u
+
+    def _watch_gap(self, t: float, F_bar: float, F_star_bar: float) -> None:
+        if self.gap_reset is None or not self.retrogressive:
+            return
+        if self.filter.diagnostics["reset"]:
+            self._last_reset_t = t
+            self._gap_time = 0.0
+        g, T = self.gap_reset
+        if F_star_bar > 0 and (F_star_bar - F_bar) > g * F_star_bar:
+            self._gap_time += self._ctx.dt
+        else:
+            self._gap_time = 0.0
+        if self._gap_time >= T and t >= 0.1 and t - self._last_reset_t >= 0.1:
+            self.filter.request_reset()
+            self._gap_time = 0.0
+            self._last_reset_t = t
 
     def evaluate(self, sub: np.ndarray, u: np.ndarray):
         """``F_bar``, ``F*_bar`` [N] and ``P`` [N^2] of each candidate torque.

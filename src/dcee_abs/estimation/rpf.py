@@ -124,6 +124,7 @@ class RegularizedParticleFilter:
         self.trigger = trigger
         self.particles: ParticleSet | None = None
         self._post: Posterior | None = None
+        self._reset_requested = False
         self._rng: np.random.Generator | None = None
         self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
         self._resets = 0
@@ -141,6 +142,7 @@ class RegularizedParticleFilter:
         """Draw the prior around the first measurement and weight it by ``y0``."""
         self._rng = rng
         self._resets = 0
+        self._reset_requested = False
         self._missing = 0
         if self.trigger is not None:
             self.trigger.reset()
@@ -167,15 +169,25 @@ class RegularizedParticleFilter:
         ps.values = self.model.predict(ps.values, u_prev, self._rng)
         if P is None and getattr(self.trigger, "needs_P", False):
             P = self.tracking_error_variance(ps.values, ps.weights)
-        reset = False
-        if self.trigger is not None and self.trigger.fires(
+        reset = self._reset_requested
+        self._reset_requested = False
+        if not reset and self.trigger is not None:
+            reset = self.trigger.fires(
                 P, states=ps.values[:, :3], weights=ps.weights, y=np.asarray(y, dtype=float),
-                variance=np.asarray(self.likelihood.variance)):
+                variance=np.asarray(self.likelihood.variance))
+        if reset:
             ps.values[:, 3:] = self.prior.sample_params(self.n, self._rng)
             ps.log_weights[:] = 0.0
             self._resets += 1
-            reset = True
         return self._update(np.asarray(y, dtype=float), P=P, reset=reset)
+
+    def request_reset(self) -> None:
+        """Ask for retrogressive resampling (Alg. 2) at the next measurement.
+
+        For a controller that has its own evidence that the tyre has changed
+        (DCEE's persistent force gap); the filter's trigger is then not consulted.
+        """
+        self._reset_requested = True
 
     def tracking_error_variance(self, values: np.ndarray, weights: np.ndarray) -> float:
         """Weighted ``Var(F - F*)`` of the particles' front force and peak [N^2]."""
