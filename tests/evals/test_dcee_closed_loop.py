@@ -26,8 +26,10 @@ def test_dcee_dry_stop_no_lock_within_five_percent():
 @pytest.mark.parametrize("surface", ["dry", "wet", "snow"])
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_dcee_fixed_surfaces(surface, seed):
-    m = _run(surface, seed=seed).metrics
-    assert m.wheel_lock_s == 0.0 and m.distance_ratio <= 1.05
+    r = _run(surface, seed=seed)
+    assert r.metrics.wheel_lock_s == 0.0 and r.metrics.distance_ratio <= 1.05
+    # With DCEE's excitation the peak is identifiable (beside the oracle it is not).
+    assert r.estimator["D_rel_error_final"] <= 0.05
 
 
 @pytest.mark.slow
