@@ -148,7 +148,7 @@ class DCEEController:
             post = f.step(measurement.y, measurement.u_prev, P=self._P)
         u_prev = measurement.u_prev
         ps = f.particles
-        idx = self._resampler.resample(ps.weights, self._rng, self.M)
+        idx = self._resampler.resample(post.weights, self._rng, self.M)
         sub = ps.values[idx]
         u = np.clip(u_prev + self.actions, 0.0, self._ctx.u_max)
         F_bar, F_star_bar, P = self.evaluate(sub, u)

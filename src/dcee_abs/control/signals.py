@@ -117,6 +117,8 @@ class SpeedConditioner:
         # Eq. (6): R F_x = T - I_w domega/dt with T = -u (brake) on the front wheel.
         Fx_raw = (-u_prev - v.I_w * self.domega_f) / v.R
         self.mu = self.lp_mu.filter(-Fx_raw / self._load(Fx_raw))
+        # The force that goes with the smoothed mu: F = -mu F_z(F), F_z depending on F
+        # through the load transfer; one fixed-point step from the raw force.
         self.Fx = -self.mu * self._load(-self.mu * self._load(Fx_raw))
 
     def _load(self, Fx: float) -> float:

@@ -51,6 +51,8 @@ class Posterior:
         Smallest and largest particle value of each field.
     n_eff : float
         Effective sample size after the update.
+    weights : ndarray (n,)
+        Normalised weights of the particles.
     particles : ParticleSet
         The particles themselves (the filter's own array: do not modify).
     """
@@ -60,6 +62,7 @@ class Posterior:
     minimum: np.ndarray
     maximum: np.ndarray
     n_eff: float
+    weights: np.ndarray
     particles: ParticleSet
 
     def __getitem__(self, name: str) -> float:
@@ -264,7 +267,8 @@ class RegularizedParticleFilter:
         mean = w @ ps.values
         var = np.maximum(w @ (ps.values - mean) ** 2, 0.0)
         return Posterior(mean=mean, std=np.sqrt(var), minimum=ps.values.min(axis=0),
-                         maximum=ps.values.max(axis=0), n_eff=1.0 / float(w @ w), particles=ps)
+                         maximum=ps.values.max(axis=0), n_eff=1.0 / float(w @ w), weights=w,
+                         particles=ps)
 
 
 __all__ = ["RegularizedParticleFilter", "Posterior", "FIELDS"]
