@@ -91,3 +91,43 @@ def test_persistent_force_gap_requests_a_reset(retrogressive):
     for k in range(200):                             # near the peak: no request
         d._watch_gap(0.2 + k * 1e-3, F_bar=5990.0, F_star_bar=6000.0)
     assert not d.filter._reset_requested
+
+
+def _reference_terms(F, F_star, sigma_f):
+    """Eqs. (25)-(27) written plainly with numpy: the compiled kernel's oracle."""
+    d = (F[:, None, :] - F[:, :, None]) / sigma_f           # [a, j, m]
+    w = np.exp(-0.5 * d * d)
+    w /= w.sum(axis=2, keepdims=True)
+    F_j = np.einsum("ajm,am->aj", w, F)
+    Fs_j = np.einsum("ajm,am->aj", w, F_star)
+    e = F - F_star
+    P_j = np.einsum("ajm,ajm->aj", w, (e[:, None, :] - (F_j - Fs_j)[:, :, None]) ** 2)
+    return F_j.mean(axis=1), Fs_j.mean(axis=1), P_j.mean(axis=1)
+
+
+def test_compiled_dual_terms_match_the_plain_formula():
+    from dcee_abs.control.dcee import dual_terms
+    rng = np.random.default_rng(4)
+    F = rng.normal(3000.0, 400.0, (7, 40))
+    F_star = F + rng.normal(600.0, 150.0, (7, 40))
+    out = np.empty((3, 7))
+    dual_terms(F, F_star, 250.0, out)
+    for ours, ref in zip(out, _reference_terms(F, F_star, 250.0)):
+        assert np.allclose(ours, ref, rtol=1e-12, atol=1e-9)
+
+
+def test_evaluate_predicts_each_action_like_the_model_does():
+    """The fused kernel = model.predict per action, then the plain formula."""
+    c = _ready()
+    rng = np.random.default_rng(5)
+    sub = _dry_particles(40, kappa=-0.08)
+    sub[:, 3] *= rng.uniform(0.8, 1.2, 40)
+    sub[:, 5] = rng.uniform(0.8, 1.4, 40)
+    u = np.array([0.0, 700.0, 1400.0, 2100.0])
+    model = c.filter.model
+    F = np.empty((4, 40))
+    F_star = np.empty((4, 40))
+    for a, ua in enumerate(u):
+        F[a], F_star[a] = model.braking_force_and_peak(model.predict(sub, ua))
+    for ours, ref in zip(c.evaluate(sub, u), _reference_terms(F, F_star, c.sigma_f)):
+        assert np.allclose(ours, ref, rtol=1e-12, atol=1e-9)

@@ -299,3 +299,12 @@ def test_requested_reset_redraws_parameters_and_keeps_states():
     assert not np.allclose(f.particles.values[:, 3:], before[:, 3:])
     f.step(y, 0.0)
     assert f.diagnostics["reset"] == 0.0            # one request, one reset
+
+
+def test_model_per_particle_torque_equals_one_call_per_torque():
+    model = DoubleCornerModel(VEH)
+    chi = np.array([[20.0, 19.0 / VEH.R, 20.0 / VEH.R, 10.0, 1.9, 1.0, 0.97],
+                    [3.0, 2.7 / VEH.R, 3.0 / VEH.R, 12.0, 2.3 / 1.4, 0.8, 0.9]])
+    together = model.predict(np.vstack([chi, chi]), np.array([500.0, 500.0, 1500.0, 1500.0]))
+    assert np.array_equal(together[:2], model.predict(chi, 500.0))
+    assert np.array_equal(together[2:], model.predict(chi, 1500.0))

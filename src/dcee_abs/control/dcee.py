@@ -29,9 +29,13 @@ from __future__ import annotations
 from typing import ClassVar
 
 import numpy as np
+from numba import njit
+
+from ..numerics import KERNEL, exp
 
 from ..estimation import (GaussianKernelRegulariser, RegularizedParticleFilter,
                           StratifiedResampler)
+from ..estimation.model import advance, columns, front_force_and_peak
 from ..estimation.particles import COL
 from .base import ControlContext, Measurement
 
@@ -197,18 +201,71 @@ class DCEEController:
         -------
         tuple of three ndarray (A,)
         """
-        A, M = u.size, sub.shape[0]
-        values = np.tile(sub, (A, 1))                        # (A*M, 7), action-major
-        pred = self.filter.model.predict(values, np.repeat(u, M))
-        F, F_star = self.filter.model.braking_force_and_peak(pred)
-        F, F_star = F.reshape(A, M), F_star.reshape(A, M)
-        # Hypothesis j reweights particle m: w[a, j, m] ~ exp(-(F_m - F_j)^2 / 2 sigma^2).
-        d = (F[:, None, :] - F[:, :, None]) / self.sigma_f
-        w = np.exp(-0.5 * d * d)
-        w /= w.sum(axis=2, keepdims=True)
-        e = F - F_star
-        F_j = np.einsum("ajm,am->aj", w, F)
-        Fs_j = np.einsum("ajm,am->aj", w, F_star)
-        e_j = F_j - Fs_j
-        P_j = np.einsum("ajm,ajm->aj", w, (e[:, None, :] - e_j[:, :, None]) ** 2)
-        return F_j.mean(axis=1), Fs_j.mean(axis=1), P_j.mean(axis=1)
+        model = self.filter.model
+        out = np.empty((3, u.size))
+        _evaluate(np.ascontiguousarray(sub, dtype=float), np.asarray(u, dtype=float), model._p,
+                  model.substeps, model.max_substeps, self.sigma_f, out)
+        return out[0], out[1], out[2]
+
+
+@njit(**KERNEL)
+def _evaluate(sub, u, p, substeps, max_substeps, sigma_f, out):
+    """Step 2-3 of the module doc in one compiled call (see DCEEController.evaluate)."""
+    A, M = u.size, sub.shape[0]
+    U, wf, wr, B, C, D, E = columns(sub, A)               # action-major copies of the M particles
+    u_all = np.empty(A * M)
+    for a in range(A):
+        u_all[a * M:(a + 1) * M] = u[a]
+    advance(U, wf, wr, B, C, D, E, u_all, p, substeps, max_substeps)
+    F, F_star = np.empty(A * M), np.empty(A * M)
+    front_force_and_peak(U, wf, wr, B, C, D, E, p, F, F_star)
+    dual_terms(F.reshape(A, M), F_star.reshape(A, M), sigma_f, out)
+
+
+@njit(**KERNEL)
+def dual_terms(F, F_star, sigma_f, out):
+    """``F_bar``, ``F*_bar`` and ``P`` of each action (eqs. 25-27) into ``out`` (3, A).
+
+    ``F``, ``F_star`` (A, M): predicted force and peak of each drawn particle.
+    Hypothesis ``j`` (the force ``F_j`` measured with noise ``sigma_f``)
+    reweights particle ``m`` by ``exp(-(F_m - F_j)^2 / 2 sigma_f^2)``; per
+    hypothesis the weighted means of ``F`` and ``F*`` and the weighted variance
+    of ``F - F*``; ``F_bar``, ``F*_bar`` and ``P`` are their averages over the
+    ``M`` hypotheses.
+    """
+    A, M = F.shape
+    w = np.empty((M, M))
+    total, F_j, Fs_j, e_j, P_j = np.empty(M), np.empty(M), np.empty(M), np.empty(M), np.empty(M)
+    for a in range(A):
+        f, fs = F[a], F_star[a]
+        total[:] = 0.0
+        F_j[:] = 0.0
+        Fs_j[:] = 0.0
+        P_j[:] = 0.0
+        # Inner loops run over the hypotheses j and accumulate per j: vectorised.
+        for m in range(M):
+            for j in range(M):
+                d = (f[m] - f[j]) / sigma_f
+                w[m, j] = exp(-0.5 * d * d)
+        for m in range(M):
+            for j in range(M):
+                total[j] += w[m, j]
+                F_j[j] += w[m, j] * f[m]
+                Fs_j[j] += w[m, j] * fs[m]
+        for j in range(M):
+            F_j[j] /= total[j]
+            Fs_j[j] /= total[j]
+            e_j[j] = F_j[j] - Fs_j[j]
+        for m in range(M):
+            e_m = f[m] - fs[m]
+            for j in range(M):
+                e = e_m - e_j[j]
+                P_j[j] += w[m, j] * e * e
+        sum_F = sum_Fs = sum_P = 0.0
+        for j in range(M):
+            sum_F += F_j[j]
+            sum_Fs += Fs_j[j]
+            sum_P += P_j[j] / total[j]
+        out[0, a] = sum_F / M
+        out[1, a] = sum_Fs / M
+        out[2, a] = sum_P / M

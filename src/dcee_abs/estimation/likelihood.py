@@ -10,6 +10,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
+
+from ..numerics import KERNEL
 
 from ..sensors import PAPER_NOISE_VARIANCE
 
@@ -47,5 +50,17 @@ class GaussianLikelihood:
         y = np.asarray(y, dtype=float)
         ok = self.usable(y)
         inv_var = np.where(ok, 1.0 / np.asarray(self.variance), 0.0)
-        resid = states - np.where(ok, y, 0.0)
-        return -0.5 * (resid * resid) @ inv_var
+        out = np.empty(states.shape[0])
+        _gaussian_log_likelihood(np.asarray(states, dtype=float), np.where(ok, y, 0.0),
+                                 inv_var, out)
+        return out
+
+
+@njit(**KERNEL)
+def _gaussian_log_likelihood(states, y, inv_var, out):
+    for i in range(states.shape[0]):
+        acc = 0.0
+        for j in range(3):
+            r = states[i, j] - y[j]
+            acc += r * r * inv_var[j]
+        out[i] = -0.5 * acc

@@ -29,12 +29,16 @@ for ``h <= tau_min`` (at least ``substeps``, at most ``max_substeps``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from ..road.tyre import U_FLOOR, magic_formula, magic_formula_slope
-from ..vehicle.brake import brake_torque, brake_torque_slope
+from ..numerics import INLINE, KERNEL
+
+from ..road.tyre import U_FLOOR, magic_formula_and_slope, slip
+from ..vehicle.brake import brake
 from ..vehicle.params import VehicleParams
 
 
@@ -64,6 +68,10 @@ class AxleForces:
 class DoubleCornerModel:
     """Transition of the augmented state over one control period.
 
+    The arithmetic is in compiled kernels (numba), one loop over particles per
+    sub-step; :meth:`predict` and :meth:`forces` share one implementation of the
+    axle forces (:func:`axle_forces`).
+
     Parameters
     ----------
     vehicle : VehicleParams
@@ -87,43 +95,34 @@ class DoubleCornerModel:
     def __post_init__(self):
         if self.substeps < 1:
             raise ValueError(f"substeps={self.substeps!r} must be >= 1")
+        v = self.vehicle
+        object.__setattr__(self, "_p", np.array(
+            [v.m, v.g, v.R, v.I_w, v.a, -v.b, v.L, v.h, self.u_floor, self.dt], dtype=float))
 
     def substeps_for(self, U, B, C, D) -> int:
         """Sub-steps that resolve the stiffest particle's wheel mode (see module doc)."""
-        v = self.vehicle
-        stiff = float(np.max(B * C * D / np.maximum(U, self.u_floor)))
-        Fz_max = v.m * v.g / 2.0        # a front tyre carrying all of its axle's share and more
-        tau_min = v.I_w / (v.R ** 2 * stiff * Fz_max)
-        return int(min(max(self.substeps, np.ceil(self.dt / tau_min)), self.max_substeps))
+        return _substeps(np.ascontiguousarray(U, dtype=float), np.ascontiguousarray(B, dtype=float),
+                         np.ascontiguousarray(C, dtype=float), np.ascontiguousarray(D, dtype=float),
+                         self._p, self.substeps, self.max_substeps)
 
     def forces(self, U, omega_f, omega_r, B, C, D, E) -> AxleForces:
         """Tyre forces and loads of each particle (all arguments ``(n,)``)."""
-        v = self.vehicle
-        d = np.maximum(U, self.u_floor)
-        inv_d = 1.0 / d
-        kappa_f = (omega_f * v.R - U) * inv_d
-        kappa_r = (omega_r * v.R - U) * inv_d
-        mu_f = magic_formula(kappa_f, B, C, D, E)
-        mu_r = magic_formula(kappa_r, B, C, D, E)
-        b_abs, a, L, h, mg = -v.b, v.a, v.L, v.h, v.m * v.g
-        F_X = mg * (mu_f * b_abs + mu_r * a) / (L + h * (mu_f - mu_r))
-        Fz_f = np.maximum(0.5 * (mg * b_abs - h * F_X) / L, 0.0)
-        Fz_r = np.maximum(0.5 * (mg * a + h * F_X) / L, 0.0)
-        # d(F_x)/d(omega) at fixed load (the load's own dependence is second order).
-        dFx_f = magic_formula_slope(kappa_f, B, C, D, E) * Fz_f * (v.R * inv_d)
-        dFx_r = magic_formula_slope(kappa_r, B, C, D, E) * Fz_r * (v.R * inv_d)
-        return AxleForces(kappa_f, kappa_r, Fz_f, Fz_r, mu_f * Fz_f, mu_r * Fz_r, dFx_f, dFx_r)
+        cols = [np.ascontiguousarray(np.broadcast_to(x, np.shape(U)), dtype=float)
+                for x in (U, omega_f, omega_r, B, C, D, E)]
+        out = np.empty((8, cols[0].size))
+        _forces(*cols, self._p, out)
+        return AxleForces(*out)
 
-    def predict(self, values: np.ndarray, u: float,
-                rng: np.random.Generator | None = None) -> np.ndarray:
+    def predict(self, values: np.ndarray, u, rng: np.random.Generator | None = None) -> np.ndarray:
         """Advance every particle by one period with brake torque ``u`` [N m] per front wheel.
 
         Parameters
         ----------
         values : ndarray (n, 7)
             Augmented states ``[U, omega_f, omega_r, B, C, D, E]``.
-        u : float
-            Brake torque magnitude on each front wheel [N m].
+        u : float or ndarray (n,)
+            Brake torque magnitude on each front wheel [N m], one for all or one
+            per particle (DCEE predicts every candidate torque in one call).
         rng : numpy.random.Generator, optional
             Unused: this transition is deterministic (the filter's diversity comes
             from regularisation).  Part of the model interface, for models with
@@ -134,25 +133,11 @@ class DoubleCornerModel:
         ndarray (n, 7)
             New C-contiguous array; the parameters are copied unchanged (eq. 11).
         """
-        v = self.vehicle
-        out = values.copy()
-        U, wf, wr = out[:, 0].copy(), out[:, 1].copy(), out[:, 2].copy()
-        B, C, D, E = values[:, 3], values[:, 4], values[:, 5], values[:, 6]
-        n_sub = self.substeps_for(U, B, C, D)
-        h = self.dt / n_sub
-        k = h / v.I_w
-        for _ in range(n_sub):
-            f = self.forces(U, wf, wr, B, C, D, E)
-            # Linearly implicit Euler in the wheel spins.
-            gf = -brake_torque(u, wf) - v.R * f.Fx_f
-            jf = -brake_torque_slope(u, wf) - v.R * f.dFx_f
-            gr = -v.R * f.Fx_r
-            jr = -v.R * f.dFx_r
-            # Implicit only along stable directions (j < 0); explicit past the peak.
-            wf = wf + k * gf / np.maximum(1.0 - k * jf, 1.0)
-            wr = wr + k * gr / np.maximum(1.0 - k * jr, 1.0)
-            U = U + h * 2.0 * (f.Fx_f + f.Fx_r) / v.m
-        out[:, 0], out[:, 1], out[:, 2] = U, wf, wr
+        values = np.ascontiguousarray(values, dtype=float)
+        u_arr = np.ascontiguousarray(np.broadcast_to(np.asarray(u, dtype=float),
+                                                     (values.shape[0],)))
+        out = np.empty_like(values)
+        _predict(values, u_arr, self._p, self.substeps, self.max_substeps, out)
         return out
 
     def braking_force_and_peak(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -161,5 +146,127 @@ class DoubleCornerModel:
         ``F = -F_xf = -mu(kappa_f; Theta) F_zf`` (positive when braking) and
         ``F* = D F_zf`` (Section IV-B), both for one front tyre.
         """
-        f = self.forces(*values.T)
-        return -f.Fx_f, values[:, 5] * f.Fz_f
+        values = np.ascontiguousarray(values, dtype=float)
+        F, F_star = np.empty(values.shape[0]), np.empty(values.shape[0])
+        _force_and_peak(values, self._p, F, F_star)
+        return F, F_star
+
+
+# ---------------------------------------------------------------- kernels
+# Packed constants: m, g, R, I_w, a, |b|, L, h, u_floor, dt.
+_M, _G, _R, _IW, _A, _BABS, _L, _H, _UFLOOR, _DT = range(10)
+
+
+@njit(**INLINE)
+def _constants(p):
+    """The scalars the kernels need, as a tuple (values, so loops see no aliasing)."""
+    return p[_R], p[_UFLOOR], p[_M] * p[_G], p[_BABS], p[_A], p[_L], p[_H]
+
+
+@njit(**INLINE)
+def axle_forces(U, wf, wr, B, C, D, E, c):
+    """Forces of one particle: ``(kappa_f, kappa_r, Fz_f, Fz_r, Fx_f, Fx_r, dFx_f, dFx_r)``.
+
+    Eqs. (7)-(9) per wheel with the quasi-static loads of the module doc;
+    ``dFx`` is d(F_x)/d(omega) at fixed load (the load's own dependence is
+    second order).  ``c`` is :func:`_constants` of the packed parameters.
+    """
+    R, u_floor, mg, b_abs, a, L, h = c
+    d_omega = R / max(U, u_floor)                    # d kappa / d omega
+    kf = slip(wf, U, R, u_floor)
+    kr = slip(wr, U, R, u_floor)
+    mu_f, s_f = magic_formula_and_slope(kf, B, C, D, E)
+    mu_r, s_r = magic_formula_and_slope(kr, B, C, D, E)
+    F_X = mg * (mu_f * b_abs + mu_r * a) / (L + h * (mu_f - mu_r))
+    Fz_f = max(0.5 * (mg * b_abs - h * F_X) / L, 0.0)
+    Fz_r = max(0.5 * (mg * a + h * F_X) / L, 0.0)
+    return kf, kr, Fz_f, Fz_r, mu_f * Fz_f, mu_r * Fz_r, s_f * Fz_f * d_omega, s_r * Fz_r * d_omega
+
+
+@njit(**KERNEL)
+def _substeps(U, B, C, D, p, substeps, max_substeps):
+    stiff = 0.0
+    for i in range(U.size):
+        stiff = max(stiff, B[i] * C[i] * D[i] / max(U[i], p[_UFLOOR]))
+    Fz_max = p[_M] * p[_G] / 2.0     # a front tyre carrying all of its axle's share and more
+    tau_min = p[_IW] / (p[_R] * p[_R] * stiff * Fz_max)
+    return int(min(max(substeps, math.ceil(p[_DT] / tau_min)), max_substeps))
+
+
+@njit(**KERNEL)
+def _forces(U, wf, wr, B, C, D, E, p, out):
+    c = _constants(p)
+    for i in range(U.size):
+        r = axle_forces(U[i], wf[i], wr[i], B[i], C[i], D[i], E[i], c)
+        for j in range(8):
+            out[j, i] = r[j]
+
+
+@njit(**KERNEL)
+def front_force_and_peak(U, wf, wr, B, C, D, E, p, F, F_star):
+    """``F = -F_xf`` and ``F* = D F_zf`` of each particle (columns in, columns out)."""
+    c = _constants(p)
+    for i in range(U.size):
+        r = axle_forces(U[i], wf[i], wr[i], B[i], C[i], D[i], E[i], c)
+        F[i] = -r[4]
+        F_star[i] = D[i] * r[2]
+
+
+@njit(**KERNEL)
+def advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps):
+    """One control period of eq. (10) for every particle, in place on the state columns.
+
+    ``u`` (n,): brake torque per front wheel of each particle [N m].
+    """
+    n = U.size
+    n_sub = _substeps(U, B, C, D, p, substeps, max_substeps)
+    h = p[_DT] / n_sub
+    k = h / p[_IW]
+    R, m = p[_R], p[_M]
+    c = _constants(p)
+    for _ in range(n_sub):
+        for i in range(n):       # one straight-line body: the compiler vectorises it
+            _, _, _, _, Fx_f, Fx_r, dFx_f, dFx_r = axle_forces(
+                U[i], wf[i], wr[i], B[i], C[i], D[i], E[i], c)
+            bt, bs = brake(u[i], wf[i])
+            # Linearly implicit Euler in the wheel spins.
+            gf = -bt - R * Fx_f
+            jf = -bs - R * dFx_f
+            gr = -R * Fx_r
+            jr = -R * dFx_r
+            # Implicit only along stable directions (j < 0); explicit past the peak.
+            wf[i] = wf[i] + k * gf / max(1.0 - k * jf, 1.0)
+            wr[i] = wr[i] + k * gr / max(1.0 - k * jr, 1.0)
+            U[i] = U[i] + h * 2.0 * (Fx_f + Fx_r) / m
+
+
+@njit(**KERNEL)
+def columns(values, repeat=1):
+    """The seven columns of a particle array, as seven separate contiguous arrays.
+
+    With ``repeat`` > 1 the particles are stacked that many times (block after block).
+    """
+    n = values.shape[0]
+    U, wf, wr = np.empty(n * repeat), np.empty(n * repeat), np.empty(n * repeat)
+    B, C, D, E = np.empty(n * repeat), np.empty(n * repeat), np.empty(n * repeat), np.empty(n * repeat)
+    for r in range(repeat):
+        for i in range(n):
+            k = r * n + i
+            U[k], wf[k], wr[k] = values[i, 0], values[i, 1], values[i, 2]
+            B[k], C[k], D[k], E[k] = values[i, 3], values[i, 4], values[i, 5], values[i, 6]
+    return U, wf, wr, B, C, D, E
+
+
+@njit(**KERNEL)
+def _force_and_peak(values, p, F, F_star):
+    U, wf, wr, B, C, D, E = columns(values)
+    front_force_and_peak(U, wf, wr, B, C, D, E, p, F, F_star)
+
+
+@njit(**KERNEL)
+def _predict(values, u, p, substeps, max_substeps, out):
+    U, wf, wr, B, C, D, E = columns(values)
+    advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps)
+    for i in range(values.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2] = U[i], wf[i], wr[i]
+        out[i, 3], out[i, 4], out[i, 5], out[i, 6] = B[i], C[i], D[i], E[i]

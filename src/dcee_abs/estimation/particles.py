@@ -9,7 +9,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
+from numba import njit
+
+from ..numerics import KERNEL, exp
 
 #: Names of the columns of a particle array.
 FIELDS = ("U", "omega_f", "omega_r", "B", "C", "D", "E")
@@ -104,8 +109,91 @@ def weighted_covariance(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
     weights : ndarray (n,)
         Non-negative weights (normalised or not).
     """
-    n = values.shape[0]
-    w = weights / weights.sum()
-    mu = w @ values
-    dev = values - mu
-    return (n / (n - 1)) * (dev.T * w) @ dev
+    values = np.ascontiguousarray(values, dtype=float)
+    d = values.shape[1]
+    mean, cov = np.empty(d), np.empty((d, d))
+    _weighted_mean_cov(values, np.ascontiguousarray(weights, dtype=float), mean, cov)
+    return cov
+
+
+@njit(**KERNEL)
+def _weighted_mean_cov(values, weights, mean, cov):
+    """Weighted mean ``mu`` and the covariance of eq. (22) into ``mean``, ``cov``."""
+    n, d = values.shape
+    total = 0.0
+    for i in range(n):
+        total += weights[i]
+    mean[:] = 0.0
+    for i in range(n):
+        wi = weights[i] / total
+        for j in range(d):
+            mean[j] += wi * values[i, j]
+    cov[:, :] = 0.0
+    dev = np.empty(d)
+    for i in range(n):
+        wi = weights[i] / total
+        for j in range(d):
+            dev[j] = values[i, j] - mean[j]
+        for j in range(d):
+            wd = wi * dev[j]
+            for k in range(j + 1):
+                cov[j, k] += wd * dev[k]
+    f = n / (n - 1.0)
+    for j in range(d):
+        for k in range(j + 1):
+            cov[j, k] *= f
+            cov[k, j] = cov[j, k]
+
+
+@njit(**KERNEL)
+def reweight(log_w, loglik, w):
+    """Add ``loglik`` to the log-weights, normalise them, and write the weights.
+
+    Non-finite log-likelihoods count as impossible (``-inf``); if every particle
+    is impossible the weights go back to uniform.  Returns ``N_eff`` (eq. 18).
+    """
+    n = log_w.size
+    m = -np.inf
+    for i in range(n):
+        lik = loglik[i]
+        log_w[i] += lik if math.isfinite(lik) else -np.inf
+    for i in range(n):
+        m = max(m, log_w[i])
+    if not math.isfinite(m):                         # every particle impossible
+        log_w[:] = 0.0
+        m = 0.0
+    for i in range(n):            # exponentials in a loop of their own: vectorised
+        w[i] = exp(log_w[i] - m)
+    total = 0.0
+    for i in range(n):
+        total += w[i]
+    lse = m + math.log(total)
+    for i in range(n):
+        log_w[i] -= lse
+        w[i] = exp(log_w[i])
+    sq = 0.0
+    for i in range(n):
+        sq += w[i] * w[i]
+    return 1.0 / sq
+
+
+@njit(**KERNEL)
+def summarise(values, w, mean, std, minimum, maximum):
+    """Weighted mean and standard deviation, smallest and largest value per column."""
+    n, d = values.shape
+    mean[:] = 0.0
+    minimum[:] = np.inf
+    maximum[:] = -np.inf
+    for i in range(n):
+        for j in range(d):
+            x = values[i, j]
+            mean[j] += w[i] * x
+            minimum[j] = min(minimum[j], x)
+            maximum[j] = max(maximum[j], x)
+    var = np.zeros(d)
+    for i in range(n):
+        for j in range(d):
+            e = values[i, j] - mean[j]
+            var[j] += w[i] * e * e
+    for j in range(d):
+        std[j] = math.sqrt(max(var[j], 0.0))

@@ -17,10 +17,14 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass, field
 
+import math
+
 import numpy as np
+from numba import njit
 from scipy.stats import chi2
 
-from .particles import weighted_covariance
+from ..numerics import KERNEL
+from .particles import _weighted_mean_cov
 
 
 @dataclass
@@ -96,12 +100,10 @@ class InnovationTrigger:
 
     def fires(self, P: float, *, states: np.ndarray, weights: np.ndarray, y: np.ndarray,
               variance: np.ndarray, **_) -> bool:
-        ok = np.isfinite(y)
-        if not ok.any():
+        nis = normalised_innovation(states, weights, y, variance)
+        if nis != nis:                      # no usable component
             return False
-        cov = weighted_covariance(states, weights)[np.ix_(ok, ok)] + np.diag(variance[ok])
-        nu = y[ok] - weights @ states[:, ok]
-        self._nis.append(float(nu @ np.linalg.solve(cov, nu)) / ok.sum() * 3.0)
+        self._nis.append(nis)
         if len(self._nis) > self.window:
             self._nis.popleft()
         if self._quiet > 0:
@@ -112,6 +114,51 @@ class InnovationTrigger:
             self._quiet = self.refractory_steps
             return True
         return False
+
+
+@njit(**KERNEL)
+def normalised_innovation(states, weights, y, variance):
+    """``nu^T (P_y + R)^-1 nu``, scaled to 3 components, over the finite entries of ``y``.
+
+    ``P_y`` is the weighted covariance (eq. 22) of the predicted states ``(n, 3)``,
+    ``R = diag(variance)``, ``nu = y - E[x_pred]``; NaN when no entry is finite.
+    Solved with a hand-written Cholesky factorisation (at most 3 x 3).
+    """
+    k = 0
+    idx = np.empty(3, dtype=np.int64)
+    for j in range(3):
+        if math.isfinite(y[j]):
+            idx[k] = j
+            k += 1
+    if k == 0:
+        return np.nan
+    sub = np.empty((states.shape[0], k))
+    for i in range(states.shape[0]):
+        for a in range(k):
+            sub[i, a] = states[i, idx[a]]
+    mean, cov = np.empty(k), np.empty((k, k))
+    _weighted_mean_cov(sub, weights, mean, cov)
+    nu = np.empty(k)
+    for a in range(k):
+        cov[a, a] += variance[idx[a]]
+        nu[a] = y[idx[a]] - mean[a]
+    # Cholesky cov = L L^T, then z = L^-1 nu and nu^T cov^-1 nu = z^T z.
+    L = np.zeros((k, k))
+    for a in range(k):
+        for b in range(a + 1):
+            acc = cov[a, b]
+            for c in range(b):
+                acc -= L[a, c] * L[b, c]
+            L[a, b] = math.sqrt(acc) if a == b else acc / L[b, b]
+    q = 0.0
+    z = np.empty(k)
+    for a in range(k):
+        acc = nu[a]
+        for c in range(a):
+            acc -= L[a, c] * z[c]
+        z[a] = acc / L[a, a]
+        q += z[a] * z[a]
+    return q / k * 3.0
 
 
 TRIGGERS = {cls.name: cls for cls in (PeakForceUncertaintyTrigger, InnovationTrigger)}

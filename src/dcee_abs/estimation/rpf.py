@@ -27,7 +27,7 @@ from ..vehicle.params import VehicleParams
 from .likelihood import GaussianLikelihood
 from .mcmc import MetropolisHastingsMove
 from .model import DoubleCornerModel
-from .particles import COL, FIELDS, ParticleSet, weighted_covariance
+from .particles import COL, FIELDS, ParticleSet, reweight, summarise, weighted_covariance
 from .prior import UniformPrior, physical
 from .regularisation import GaussianKernelRegulariser
 from .resampling import StratifiedResampler
@@ -127,6 +127,7 @@ class RegularizedParticleFilter:
         self.trigger = trigger
         self.particles: ParticleSet | None = None
         self._post: Posterior | None = None
+        self._w: np.ndarray | None = None          # normalised weights of the last update
         self._reset_requested = False
         self._rng: np.random.Generator | None = None
         self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
@@ -171,16 +172,17 @@ class RegularizedParticleFilter:
         ps = self.particles
         ps.values = self.model.predict(ps.values, u_prev, self._rng)
         if P is None and getattr(self.trigger, "needs_P", False):
-            P = self.tracking_error_variance(ps.values, ps.weights)
+            P = self.tracking_error_variance(ps.values, self._w)
         reset = self._reset_requested
         self._reset_requested = False
         if not reset and self.trigger is not None:
             reset = self.trigger.fires(
-                P, states=ps.values[:, :3], weights=ps.weights, y=np.asarray(y, dtype=float),
+                P, states=ps.values[:, :3], weights=self._w, y=np.asarray(y, dtype=float),
                 variance=np.asarray(self.likelihood.variance))
         if reset:
             ps.values[:, 3:] = self.prior.sample_params(self.n, self._rng)
             ps.log_weights[:] = 0.0
+            self._w = np.full(self.n, 1.0 / self.n)
             self._resets += 1
         return self._update(np.asarray(y, dtype=float), P=P, reset=reset)
 
@@ -203,25 +205,21 @@ class RegularizedParticleFilter:
     def _update(self, y: np.ndarray, P: float, reset: bool) -> Posterior:
         ps = self.particles
         usable = self.likelihood.usable(y)
-        resampled, acceptance, n_eff = False, 0.0, float("nan")
+        resampled, acceptance = False, 0.0
+        w = np.empty(self.n)
         if usable.any():
             loglik = self.likelihood.log_likelihood(ps.values[:, :3], y)
-            loglik[~np.isfinite(loglik)] = -np.inf
-            ps.log_weights += loglik
-            if not np.isfinite(ps.log_weights).any():   # every particle impossible
-                ps.log_weights[:] = 0.0
-            ps.normalise()
-            w = ps.weights
-            n_eff = 1.0 / float(w @ w)
+            n_eff = reweight(ps.log_weights, loglik, w)
             K_o = self.threshold.gain(float(w @ ps.values[:, COL["D"]]))
             if n_eff <= K_o * self.n:
                 acceptance = self._resample_move(y, w)
                 resampled = True
+                w = np.full(self.n, 1.0 / self.n)
         else:
             self._missing += 1
-            w = ps.weights
-            n_eff = 1.0 / float(w @ w)
+            n_eff = reweight(ps.log_weights, np.zeros(self.n), w)
             K_o = self.threshold.gain(float(w @ ps.values[:, COL["D"]]))
+        self._w = w
         post = self._post = self._summarise()
         self._diag = {"n_eff": n_eff, "K_o": K_o, "resampled": float(resampled),
                       "acceptance": acceptance, "P": 0.0 if P is None or P != P else P,
@@ -263,12 +261,12 @@ class RegularizedParticleFilter:
 
     def _summarise(self) -> Posterior:
         ps = self.particles
-        w = ps.weights
-        mean = w @ ps.values
-        var = np.maximum(w @ (ps.values - mean) ** 2, 0.0)
-        return Posterior(mean=mean, std=np.sqrt(var), minimum=ps.values.min(axis=0),
-                         maximum=ps.values.max(axis=0), n_eff=1.0 / float(w @ w), weights=w,
-                         particles=ps)
+        w = self._w
+        d = ps.values.shape[1]
+        mean, std, lo, hi = np.empty(d), np.empty(d), np.empty(d), np.empty(d)
+        summarise(ps.values, w, mean, std, lo, hi)
+        return Posterior(mean=mean, std=std, minimum=lo, maximum=hi,
+                         n_eff=1.0 / float(w @ w), weights=w, particles=ps)
 
 
 __all__ = ["RegularizedParticleFilter", "Posterior", "FIELDS"]

@@ -118,3 +118,23 @@ def as_road(road) -> Road:
     if hasattr(road, "surfaces_at"):
         return road
     raise InputError(f"not a road or surface: {road!r}")
+
+
+def road_table(road) -> tuple | None:
+    """The road as numbers for the compiled plant, or None for a road it cannot read.
+
+    Returns ``(kind, threshold, before, after)``: ``kind`` 0 (one surface), 1
+    (switch at time ``threshold`` [s]) or 2 (switch at road position
+    ``threshold`` [m]); ``before`` and ``after`` the ``B, C, D, E`` arrays.
+    Any other road is still simulated, with its surfaces looked up in Python.
+    """
+    import numpy as np
+    if type(road) is UniformRoad:
+        c = np.array(road.surface.coefficients, dtype=float)
+        return 0, 0.0, c, c
+    if type(road) in (TimeSwitchRoad, DistanceSwitchRoad):
+        kind = 1 if type(road) is TimeSwitchRoad else 2
+        threshold = road.t_switch if kind == 1 else road.x_switch
+        return (kind, float(threshold), np.array(road.before.coefficients, dtype=float),
+                np.array(road.after.coefficients, dtype=float))
+    return None

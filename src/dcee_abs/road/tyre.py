@@ -1,7 +1,10 @@
 """Steady-state tyre: the Magic Formula (eq. 8) and the slip ratio (eq. 9).
 
-One implementation of each, vectorised over any array shape, used by the plant,
-the estimator, the controllers and the plots alike.
+One implementation of each, written for scalars and compiled with numba
+(:func:`magic_formula_and_slope`, :func:`slip`); the array functions
+:func:`magic_formula`, :func:`magic_formula_slope` and :func:`slip_ratio` are
+numpy ufuncs compiled from them, so the plant, the estimator, the controllers
+and the plots all evaluate the same code.
 
 Sign convention (SAE J670, the paper's): slip ``kappa = (omega R - U) / U`` is
 negative under braking, and so is the friction coefficient it produces.  The ABS
@@ -12,7 +15,10 @@ literature's positive braking slip ``lam = -kappa`` is offered by
 from __future__ import annotations
 
 import numpy as np
+from numba import njit, vectorize
 from numpy.typing import ArrayLike
+
+from ..numerics import INLINE, UFUNC, atan, sincos
 
 #: Speed below which the slip denominator is held constant [m/s].
 U_FLOOR = 0.5
@@ -37,8 +43,7 @@ def magic_formula(kappa: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike,
     numpy.ndarray
         Friction coefficient ``mu`` [-], same sign as ``kappa``.
     """
-    bk = np.multiply(B, kappa)
-    return np.multiply(D, np.sin(np.multiply(C, np.arctan(bk - np.multiply(E, bk - np.arctan(bk))))))
+    return _magic_formula_ufunc(kappa, B, C, D, E)
 
 
 def slip_ratio(omega: ArrayLike, U: ArrayLike, R: float,
@@ -64,7 +69,18 @@ def slip_ratio(omega: ArrayLike, U: ArrayLike, R: float,
     numpy.ndarray
         Slip ratio [-], negative under braking.
     """
-    return np.divide(np.subtract(np.multiply(omega, R), U), np.maximum(U, u_floor))
+    return _slip_ratio_ufunc(omega, U, R, u_floor)
+
+
+@njit(**INLINE)
+def slip(omega: float, U: float, R: float, u_floor: float) -> float:
+    """Eq. (9) for scalars, compiled: the one implementation behind :func:`slip_ratio`."""
+    return (omega * R - U) / max(U, u_floor)
+
+
+@vectorize(["float64(float64, float64, float64, float64)"], **UFUNC)
+def _slip_ratio_ufunc(omega, U, R, u_floor):
+    return slip(omega, U, R, u_floor)
 
 
 def braking_slip(kappa: ArrayLike) -> np.ndarray:
@@ -83,7 +99,41 @@ def magic_formula_slope(kappa: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLi
     Used by the estimator's semi-implicit wheel update; same broadcasting as
     :func:`magic_formula`.
     """
-    bk = np.multiply(B, kappa)
-    x = bk - np.multiply(E, bk - np.arctan(bk))
-    dx = np.multiply(B, 1.0 - np.asarray(E) + np.divide(E, 1.0 + bk * bk))
-    return np.multiply(np.multiply(D, C), np.cos(np.multiply(C, np.arctan(x)))) / (1.0 + x * x) * dx
+    return _magic_formula_slope_ufunc(kappa, B, C, D, E)
+
+
+@njit(**INLINE)
+def magic_formula_and_slope(kappa: float, B: float, C: float, D: float,
+                            E: float) -> tuple[float, float]:
+    """``(mu, d mu / d kappa)`` of eq. (8) for scalars: the one implementation.
+
+    Compiled (numba); called directly by the compiled kernels of the plant,
+    the estimator and DCEE, and through :func:`magic_formula` and
+    :func:`magic_formula_slope` everywhere else.  With
+    ``x = B kappa - E (B kappa - arctan(B kappa))``::
+
+        mu        = D sin(C arctan x)                                   # eq. (8)
+        d mu / dk = D C cos(C arctan x) / (1 + x^2) * B (1 - E + E / (1 + (B kappa)^2))
+
+    (the slope evaluated over one common denominator: a single division).
+    """
+    bk = B * kappa
+    x = bk - E * (bk - atan(bk))
+    sn, cs = sincos(C * atan(x))
+    mu = D * sn
+    q = 1.0 + bk * bk
+    dmu = D * C * cs * B * ((1.0 - E) * q + E) / ((1.0 + x * x) * q)
+    return mu, dmu
+
+
+_SIG = ["float64(float64, float64, float64, float64, float64)"]
+
+
+@vectorize(_SIG, **UFUNC)
+def _magic_formula_ufunc(kappa, B, C, D, E):
+    return magic_formula_and_slope(kappa, B, C, D, E)[0]
+
+
+@vectorize(_SIG, **UFUNC)
+def _magic_formula_slope_ufunc(kappa, B, C, D, E):
+    return magic_formula_and_slope(kappa, B, C, D, E)[1]

@@ -9,7 +9,9 @@ estimator's prediction model alike.
 
 from __future__ import annotations
 
-import numpy as np
+from numba import njit, vectorize
+
+from ..numerics import INLINE, UFUNC
 
 #: Brake torque regularisation width near zero wheel speed [rad/s].
 OMEGA_EPS = 1.0
@@ -30,9 +32,28 @@ def brake_torque(u, omega):
     ndarray
         The torque magnitude; the wheel sees ``T = -brake_torque(u, omega)``.
     """
-    return np.multiply(u, np.minimum(np.maximum(np.divide(omega, OMEGA_EPS), -1.0), 1.0))
+    return _brake_torque_ufunc(u, omega)
 
 
 def brake_torque_slope(u, omega):
     """d(brake_torque)/d(omega) [N m s/rad]: ``u / omega_eps`` inside the band, else 0."""
-    return np.where(np.abs(omega) < OMEGA_EPS, np.divide(u, OMEGA_EPS), 0.0)
+    return _brake_torque_slope_ufunc(u, omega)
+
+
+@njit(**INLINE)
+def brake(u: float, omega: float) -> tuple[float, float]:
+    """``(brake_torque, brake_torque_slope)`` for scalars, compiled: the one implementation."""
+    r = omega / OMEGA_EPS
+    torque = u * min(max(r, -1.0), 1.0)
+    slope = u / OMEGA_EPS if abs(omega) < OMEGA_EPS else 0.0
+    return torque, slope
+
+
+@vectorize(["float64(float64, float64)"], **UFUNC)
+def _brake_torque_ufunc(u, omega):
+    return brake(u, omega)[0]
+
+
+@vectorize(["float64(float64, float64)"], **UFUNC)
+def _brake_torque_slope_ufunc(u, omega):
+    return brake(u, omega)[1]

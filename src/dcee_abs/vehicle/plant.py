@@ -48,9 +48,13 @@ from enum import IntEnum
 
 import numpy as np
 
-from ..road.schedule import Road
-from ..road.tyre import U_FLOOR, magic_formula, slip_ratio
-from .brake import brake_torque
+from numba import njit
+
+from ..numerics import STRICT
+
+from ..road.schedule import Road, road_table
+from ..road.tyre import U_FLOOR, magic_formula_and_slope, slip
+from .brake import brake
 from .params import VehicleParams
 
 
@@ -146,8 +150,9 @@ class SevenDofPlant:
                       [0.0, v.m, -v.m * v.x_G],
                       [v.m * v.z_G, -v.m * v.x_G, I_O]])
         self._M_inv = np.linalg.inv(M)
-        self._M_inv_rows = tuple(self._M_inv.ravel().tolist())
         self._surface_cache: dict = {}
+        self._p = _pack(v, self._M_inv, self._x, self._N0, self._k, self._c, u_floor)
+        self._table = road_table(road)
 
     # ------------------------------------------------------------------ state
     def initial_state(self, v0: float) -> np.ndarray:
@@ -172,7 +177,7 @@ class SevenDofPlant:
         cached = self._surface_cache.get(key)
         if cached is None or cached[2] is not front or cached[3] is not rear:
             coeffs = np.array([front.coefficients, front.coefficients,
-                               rear.coefficients, rear.coefficients]).T.copy()
+                               rear.coefficients, rear.coefficients], dtype=float)
             peaks = np.array([front.peak_friction] * 2 + [rear.peak_friction] * 2)
             cached = self._surface_cache[key] = (coeffs, peaks, front, rear)
         return cached[0], cached[1]
@@ -190,100 +195,42 @@ class SevenDofPlant:
         u : float
             Brake torque magnitude on each front wheel [N m], ``u >= 0``.
         """
-        return PlantOutputs(*self._evaluate(t, s, u))
-
-    def _evaluate(self, t, s, u):
-        v = self.vehicle
-        X, Z, phi, U, W, q = s[:6].tolist()
-        omega = s[6:10]
-        cp, sp = math.cos(phi), math.sin(phi)
-        R = v.R
-
-        # Earth-frame kinematics of O, of the corner points (x_j, 0) and of the
-        # contact patches on the road below them (plain floats: this is the hot path).
-        Xdot = U * cp + W * sp
-        Zdot = -U * sp + W * cp
-        delta, delta_dot, V, Fz = [], [], [], []
-        for x, N0, k, c in self._corners:
-            d = Z - x * sp                              # suspension deflection
-            dd = Zdot - q * cp * x
-            delta.append(d)
-            delta_dot.append(dd)
-            V.append(Xdot - q * d - q * sp * x)         # ground speed of the body at the patch
-            # Suspension force, eqs. (4)-(5), on top of the static share.
-            Fz.append(max(N0 + k * d + c * dd, 0.0))
-
-        # Tyre forces, eqs. (7)-(9).
-        (B, C, D, E), mu_peak = self._coefficients(t, X, phi)
-        V_arr = np.array(V)
-        kappa = slip_ratio(omega, V_arr, R, self.u_floor)
-        mu = magic_formula(kappa, B, C, D, E)
-        Fz_arr = np.array(Fz)
-        Fx_arr = mu * Fz_arr
-        Fx = Fx_arr.tolist()
-
-        # Wheel spin, eq. (6): front brakes only, a brake never reverses a wheel.
-        brakes = brake_torque(u, omega[:2])
-        torque = np.zeros(4)
-        torque[:2] = -brakes
-        omega_dot = (torque - R * Fx_arr) * (1.0 / v.I_w)
-
-        # Road forces (along, normal to the road) on the body at the patches, in body
-        # axes, and their moment about O.
-        mg = v.m * v.g
-        sum_Fx = -mg * sp
-        sum_Fz = mg * cp
-        sum_My = v.z_G * (-mg * sp) - v.x_G * mg * cp
-        P_diss = float(np.dot(brakes, omega[:2]))
-        omega_l = omega.tolist()
-        for j, (x, _, _, c) in enumerate(self._corners):
-            fx_b = Fx[j] * cp + Fz[j] * sp
-            fz_b = Fx[j] * sp - Fz[j] * cp
-            sum_Fx += fx_b
-            sum_Fz += fz_b
-            rx = x + delta[j] * sp
-            rz = -delta[j] * cp
-            sum_My += rz * fx_b - rx * fz_b
-            # Power dissipated: tyre slip and dampers (brakes added above), all >= 0.
-            P_diss += Fx[j] * (R * omega_l[j] - V[j])
-            if Fz[j] > 0.0:
-                P_diss += c * delta_dot[j] * delta_dot[j]
-
-        # Eqs. (1)-(3): the body-axis Newton-Euler equations about O.
-        m, xG, zG = v.m, v.x_G, v.z_G
-        r1 = sum_Fx - m * W * q + m * xG * q * q                            # eq. (1)
-        r2 = sum_Fz + m * U * q + m * zG * q * q                            # eq. (2)
-        r3 = sum_My - m * zG * W * q - m * xG * U * q                       # eq. (3)
-        Mi = self._M_inv_rows
-        Udot = Mi[0] * r1 + Mi[1] * r2 + Mi[2] * r3
-        Wdot = Mi[3] * r1 + Mi[4] * r2 + Mi[5] * r3
-        qdot = Mi[6] * r1 + Mi[7] * r2 + Mi[8] * r3
-
+        s = np.ascontiguousarray(s, dtype=float)
+        coeffs, mu_peak = self._coefficients(t, float(s[StateIndex.X]), float(s[StateIndex.PHI]))
         ds = np.empty(N_STATES)
-        ds[:6] = (Xdot, Zdot, q, Udot, Wdot, qdot)
-        ds[6:10] = omega_dot
-        ds[10] = P_diss
-        return V_arr, kappa, mu, Fz_arr, Fx_arr, mu_peak, torque, ds
+        aux = np.empty((6, 4))
+        _derivative(s, float(u), coeffs, self._p, ds, aux)
+        V, kappa, mu, Fz, Fx, torque = aux
+        return PlantOutputs(V, kappa, mu, Fz, Fx, mu_peak.copy(), torque, ds)
 
     def derivative(self, t: float, s: np.ndarray, u: float) -> np.ndarray:
         """Time derivative of the state [per s]."""
-        return self._evaluate(t, s, u)[-1]
+        return self.evaluate(t, s, u).dstate
 
     def step(self, t: float, s: np.ndarray, u: float, dt: float) -> np.ndarray:
         """Advance the state by ``dt`` [s] with torque ``u`` [N m] held constant.
 
-        Fixed-step RK4 over ``ceil(dt / substep)`` equal sub-steps.
+        Fixed-step RK4 over ``ceil(dt / substep)`` equal sub-steps, compiled;
+        the surface under each axle is looked up at every RK4 stage.
         """
         n = max(1, math.ceil(dt / self.substep - 1e-9))
+        s = np.array(s, dtype=float)
+        if self._table is not None:
+            kind, threshold, before, after = self._table
+            return _rk4(s, float(u), float(t), float(dt), n, self._p, kind, threshold,
+                        before, after)
+        # A road the kernel cannot read: the same RK4, stage surfaces looked up here.
         h = dt / n
-        f = self.derivative
+        ds = np.empty((4, N_STATES))
+        aux = np.empty((6, 4))
         for i in range(n):
             ti = t + i * h
-            k1 = f(ti, s, u)
-            k2 = f(ti + 0.5 * h, s + 0.5 * h * k1, u)
-            k3 = f(ti + 0.5 * h, s + 0.5 * h * k2, u)
-            k4 = f(ti + h, s + h * k3, u)
-            s = s + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            for stage, (dt_stage, w) in enumerate(((0.0, 0.0), (0.5, 0.5), (0.5, 0.5),
+                                                   (1.0, 1.0))):
+                x = s if stage == 0 else s + (w * h) * ds[stage - 1]
+                coeffs, _ = self._coefficients(ti + dt_stage * h, float(x[0]), float(x[2]))
+                _derivative(x, float(u), coeffs, self._p, ds[stage], aux)
+            s = s + (h / 6.0) * (ds[0] + 2.0 * ds[1] + 2.0 * ds[2] + ds[3])
         return s
 
     # ------------------------------------------------------------- energy
@@ -306,3 +253,129 @@ class SevenDofPlant:
         Z_G = Z - v.x_G * sp + v.z_G * cp
         gravity = -v.m * v.g * (Z_G - v.z_G)
         return kinetic + springs + gravity
+
+
+# ---------------------------------------------------------------- kernels
+# Packed constants of the compiled derivative (see _pack).
+_M, _G, _R, _IW, _XG, _ZG, _UFLOOR = range(7)
+_MI, _CX, _CN0, _CK, _CC = 7, 16, 20, 24, 28
+
+
+def _pack(v: VehicleParams, M_inv, x, N0, k, c, u_floor: float) -> np.ndarray:
+    return np.concatenate([[v.m, v.g, v.R, v.I_w, v.x_G, v.z_G, u_floor], M_inv.ravel(),
+                           x, N0, k, c]).astype(float)
+
+
+@njit(**STRICT)
+def _derivative(s, u, coeffs, p, ds, aux):
+    """State derivative of eqs. (1)-(9) into ``ds``; per-wheel outputs into ``aux``.
+
+    ``coeffs`` (4, 4): ``B, C, D, E`` under each wheel (FL, FR, RL, RR);
+    ``aux`` (6, 4): ground speed at the patch, slip, mu, F_z, F_x, wheel torque.
+    """
+    Z, phi, U, W, q = s[1], s[2], s[3], s[4], s[5]
+    cp, sp = math.cos(phi), math.sin(phi)
+    R, m, xG, zG = p[_R], p[_M], p[_XG], p[_ZG]
+
+    # Earth-frame kinematics of O, of the corner points (x_j, 0) and of the
+    # contact patches on the road below them.
+    Xdot = U * cp + W * sp
+    Zdot = -U * sp + W * cp
+    mg = m * p[_G]
+    sum_Fx = -mg * sp
+    sum_Fz = mg * cp
+    sum_My = zG * (-mg * sp) - xG * mg * cp
+    P_diss = 0.0
+    for j in range(4):
+        x, N0, k, c = p[_CX + j], p[_CN0 + j], p[_CK + j], p[_CC + j]
+        d = Z - x * sp                              # suspension deflection
+        dd = Zdot - q * cp * x
+        V = Xdot - q * d - q * sp * x               # ground speed of the body at the patch
+        Fz = max(N0 + k * d + c * dd, 0.0)          # eqs. (4)-(5) on the static share
+        omega = s[6 + j]
+        kappa = slip(omega, V, R, p[_UFLOOR])       # eq. (9)
+        mu = magic_formula_and_slope(kappa, coeffs[j, 0], coeffs[j, 1], coeffs[j, 2],
+                                     coeffs[j, 3])[0]   # eqs. (7)-(8)
+        Fx = mu * Fz
+        # Wheel spin, eq. (6): front brakes only, a brake never reverses a wheel.
+        torque = 0.0
+        if j < 2:
+            b = brake(u, omega)[0]
+            torque = -b
+            P_diss += b * omega
+        ds[6 + j] = (torque - R * Fx) * (1.0 / p[_IW])
+        # Road forces (along, normal to the road) on the body at the patch, in body
+        # axes, and their moment about O.
+        fx_b = Fx * cp + Fz * sp
+        fz_b = Fx * sp - Fz * cp
+        sum_Fx += fx_b
+        sum_Fz += fz_b
+        rx = x + d * sp
+        rz = -d * cp
+        sum_My += rz * fx_b - rx * fz_b
+        # Power dissipated: tyre slip and dampers (brakes above), all >= 0.
+        P_diss += Fx * (R * omega - V)
+        if Fz > 0.0:
+            P_diss += c * dd * dd
+        aux[0, j], aux[1, j], aux[2, j], aux[3, j], aux[4, j], aux[5, j] = \
+            V, kappa, mu, Fz, Fx, torque
+
+    # Eqs. (1)-(3): the body-axis Newton-Euler equations about O.
+    r1 = sum_Fx - m * W * q + m * xG * q * q                            # eq. (1)
+    r2 = sum_Fz + m * U * q + m * zG * q * q                            # eq. (2)
+    r3 = sum_My - m * zG * W * q - m * xG * U * q                       # eq. (3)
+    ds[0], ds[1], ds[2] = Xdot, Zdot, q
+    ds[3] = p[_MI + 0] * r1 + p[_MI + 1] * r2 + p[_MI + 2] * r3
+    ds[4] = p[_MI + 3] * r1 + p[_MI + 4] * r2 + p[_MI + 5] * r3
+    ds[5] = p[_MI + 6] * r1 + p[_MI + 7] * r2 + p[_MI + 8] * r3
+    ds[10] = P_diss
+
+
+@njit(**STRICT)
+def _stage_coeffs(coeffs, t, X, phi, p, kind, threshold, before, after):
+    """Surface under each wheel at a stage, from a road table (see ``road_table``)."""
+    if kind == 0:
+        front = rear = False
+    elif kind == 1:
+        front = rear = t >= threshold
+    else:
+        a, b = p[_CX], p[_CX + 2]
+        c = math.cos(phi)
+        front = X + a * c - a >= threshold
+        rear = X + b * c - a >= threshold
+    for i in range(4):
+        coeffs[0, i] = coeffs[1, i] = after[i] if front else before[i]
+        coeffs[2, i] = coeffs[3, i] = after[i] if rear else before[i]
+
+
+@njit(**STRICT)
+def _rk4(s, u, t, dt, n, p, kind, threshold, before, after):
+    """``n`` RK4 sub-steps over ``dt`` with the road of a road table."""
+    h = dt / n
+    N = s.size
+    k1, k2, k3, k4 = np.empty(N), np.empty(N), np.empty(N), np.empty(N)
+    x = np.empty(N)
+    coeffs = np.empty((4, 4))
+    aux = np.empty((6, 4))
+    for i in range(n):
+        ti = t + i * h
+        _stage_coeffs(coeffs, ti, s[0], s[2], p, kind, threshold, before, after)
+        _derivative(s, u, coeffs, p, k1, aux)
+        for j in range(N):
+            x[j] = s[j] + 0.5 * h * k1[j]
+        _stage_coeffs(coeffs, ti + 0.5 * h, x[0], x[2], p, kind, threshold, before, after)
+        _derivative(x, u, coeffs, p, k2, aux)
+        for j in range(N):
+            x[j] = s[j] + 0.5 * h * k2[j]
+        _stage_coeffs(coeffs, ti + 0.5 * h, x[0], x[2], p, kind, threshold, before, after)
+        _derivative(x, u, coeffs, p, k3, aux)
+        for j in range(N):
+            x[j] = s[j] + h * k3[j]
+        _stage_coeffs(coeffs, ti + h, x[0], x[2], p, kind, threshold, before, after)
+        _derivative(x, u, coeffs, p, k4, aux)
+        w = h / 6.0
+        s2 = np.empty(N)
+        for j in range(N):
+            s2[j] = s[j] + w * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        s = s2
+    return s
