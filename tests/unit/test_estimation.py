@@ -87,6 +87,23 @@ def test_jitter_covariance_is_h2_S_with_the_lower_factor():
     assert not np.allclose((U @ U.T) / np.outer(sd, sd), S / np.outer(sd, sd), atol=0.05)
 
 
+def test_floor_raises_small_jitter_and_keeps_the_kernel_covariance():
+    """With a floor, the jitter is N(0, h^2 S + diag(extra^2)): every component's
+    spread at least its floor, the kernel's correlations kept where the floor is idle."""
+    S = _badly_scaled_covariance()
+    n = 200_000
+    h = bandwidth(n, 7)
+    sd = h * np.sqrt(np.diag(S))
+    floor = np.where(np.arange(7) % 2 == 0, 3.0 * sd, 0.0)      # raise every other component
+    jitter = GaussianKernelRegulariser(floor=tuple(floor)).regularise(
+        np.zeros((n, 7)), S, np.random.default_rng(4))
+    emp = np.cov(jitter.T)
+    expected = h * h * S + np.diag(np.maximum(floor ** 2 - sd ** 2, 0.0))
+    esd = np.sqrt(np.diag(expected))
+    assert np.allclose(emp / np.outer(esd, esd), expected / np.outer(esd, esd), atol=0.02)
+    assert np.allclose(np.sqrt(np.diag(emp)), np.maximum(floor, sd), rtol=0.02)
+
+
 def test_lower_factor_survives_a_collapsed_component():
     S = np.diag([1.0, 0.0, 4.0])
     D = lower_factor(S)

@@ -124,6 +124,14 @@ class DCEEController:
 
     @property
     def diagnostics(self):
+        if self._diag is None:
+            tau, F_bar, F_star_bar, P, J, post, n_eff, resets = self._last
+            mean = post.mean
+            self._diag = {"tau": tau, "F_bar": F_bar, "F_star_bar": F_star_bar, "P": P, "J": J,
+                          "D_est": float(mean[COL["D"]]),
+                          "kappa_est": float((mean[COL["omega_f"]] * self._ctx.vehicle.R
+                                              - mean[COL["U"]]) / max(mean[COL["U"]], 0.5)),
+                          "n_eff": n_eff, "resets": resets}
         return self._diag
 
     @property
@@ -154,7 +162,7 @@ class DCEEController:
         ps = f.particles
         idx = self._resampler.resample(post.weights, self._rng, self.M)
         sub = ps.values[idx]
-        u = np.clip(u_prev + self.actions, 0.0, self._ctx.u_max)
+        u = np.minimum(np.maximum(u_prev + self.actions, 0.0), self._ctx.u_max)   # eq. (23b-c)
         F_bar, F_star_bar, P = self.evaluate(sub, u)
         gap = F_bar - F_star_bar
         J = gap * gap + P if self.cost == "squared" else np.abs(gap) + P
@@ -162,13 +170,10 @@ class DCEEController:
         self._P = float(P[a])
         self._u = float(u[a])
         self._watch_gap(measurement.t, float(F_bar[a]), float(F_star_bar[a]))
-        mean = post.mean
-        self._diag = {"tau": float(u[a] - u_prev), "F_bar": float(F_bar[a]),
-                      "F_star_bar": float(F_star_bar[a]), "P": self._P, "J": float(J[a]),
-                      "D_est": float(mean[COL["D"]]),
-                      "kappa_est": float((mean[COL["omega_f"]] * self._ctx.vehicle.R
-                                          - mean[COL["U"]]) / max(mean[COL["U"]], 0.5)),
-                      "n_eff": f.diagnostics["n_eff"], "resets": f.diagnostics["resets"]}
+        # The diagnostics record is assembled when read, outside the control step.
+        self._last = (float(u[a] - u_prev), float(F_bar[a]), float(F_star_bar[a]), self._P,
+                      float(J[a]), post, f.diagnostics["n_eff"], f.diagnostics["resets"])
+        self._diag = None
         return self._u
 
     def _watch_gap(self, t: float, F_bar: float, F_star_bar: float) -> None:

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -47,20 +49,32 @@ class GaussianLikelihood:
         -------
         ndarray (n,)
         """
-        y = np.asarray(y, dtype=float)
-        ok = self.usable(y)
-        inv_var = np.where(ok, 1.0 / np.asarray(self.variance), 0.0)
         out = np.empty(states.shape[0])
-        _gaussian_log_likelihood(np.asarray(states, dtype=float), np.where(ok, y, 0.0),
-                                 inv_var, out)
+        _gaussian_log_likelihood(np.asarray(states, dtype=float), np.asarray(y, dtype=float),
+                                 self._inv_var, out)
         return out
+
+    @property
+    def _inv_var(self) -> np.ndarray:
+        inv = self.__dict__.get("_inv_var_cache")
+        if inv is None:
+            inv = 1.0 / np.asarray(self.variance, dtype=float)
+            object.__setattr__(self, "_inv_var_cache", inv)
+        return inv
 
 
 @njit(**KERNEL)
 def _gaussian_log_likelihood(states, y, inv_var, out):
+    # A non-finite component of y is left out (weight 0).
+    w = np.empty(3)
+    yy = np.empty(3)
+    for j in range(3):
+        ok = math.isfinite(y[j])
+        w[j] = inv_var[j] if ok else 0.0
+        yy[j] = y[j] if ok else 0.0
     for i in range(states.shape[0]):
         acc = 0.0
         for j in range(3):
-            r = states[i, j] - y[j]
-            acc += r * r * inv_var[j]
+            r = states[i, j] - yy[j]
+            acc += r * r * w[j]
         out[i] = -0.5 * acc

@@ -23,8 +23,12 @@ Integration: the wheel mode is stiff at low speed and for stiff particles
 implicit in the wheel spins (the tyre force linearised in omega with the
 analytic Magic Formula slope; stable for any step where the slope is
 positive) and explicit in U.  Past the friction peak the linearisation
-overshoots, so the number of sub-steps follows the stiffest particle: enough
-for ``h <= tau_min`` (at least ``substeps``, at most ``max_substeps``).
+overshoots, so each particle takes the sub-steps its own wheel mode needs:
+enough for ``h <= tau_i`` (at least ``substeps``, at most ``max_substeps``).
+(Before version 0.2 every particle took the count of the stiffest one; the
+per-particle rule keeps the one-period error of the wheel speed below 0.03 m/s,
+a seventh of the sensor's standard deviation, see ``docs/performance.md``, and
+costs the sum rather than the maximum of the counts.)
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ from numba import njit
 
 from ..numerics import INLINE, KERNEL
 
-from ..road.tyre import U_FLOOR, magic_formula_and_slope, slip
+from ..road.tyre import U_FLOOR, magic_formula_and_slope, slip_pair
 from ..vehicle.brake import brake
 from ..vehicle.params import VehicleParams
 
@@ -100,7 +104,8 @@ class DoubleCornerModel:
             [v.m, v.g, v.R, v.I_w, v.a, -v.b, v.L, v.h, self.u_floor, self.dt], dtype=float))
 
     def substeps_for(self, U, B, C, D) -> int:
-        """Sub-steps that resolve the stiffest particle's wheel mode (see module doc)."""
+        """Sub-steps that resolve the stiffest particle's wheel mode (see module doc);
+        the most any particle takes."""
         return _substeps(np.ascontiguousarray(U, dtype=float), np.ascontiguousarray(B, dtype=float),
                          np.ascontiguousarray(C, dtype=float), np.ascontiguousarray(D, dtype=float),
                          self._p, self.substeps, self.max_substeps)
@@ -134,8 +139,9 @@ class DoubleCornerModel:
             New C-contiguous array; the parameters are copied unchanged (eq. 11).
         """
         values = np.ascontiguousarray(values, dtype=float)
-        u_arr = np.ascontiguousarray(np.broadcast_to(np.asarray(u, dtype=float),
-                                                     (values.shape[0],)))
+        u_arr = np.ascontiguousarray(u, dtype=float).reshape(-1)
+        if u_arr.size != 1 and u_arr.size != values.shape[0]:
+            raise ValueError(f"u has {u_arr.size} torques for {values.shape[0]} particles")
         out = np.empty_like(values)
         _predict(values, u_arr, self._p, self.substeps, self.max_substeps, out)
         return out
@@ -160,7 +166,7 @@ _M, _G, _R, _IW, _A, _BABS, _L, _H, _UFLOOR, _DT = range(10)
 @njit(**INLINE)
 def _constants(p):
     """The scalars the kernels need, as a tuple (values, so loops see no aliasing)."""
-    return p[_R], p[_UFLOOR], p[_M] * p[_G], p[_BABS], p[_A], p[_L], p[_H]
+    return p[_R], p[_UFLOOR], p[_M] * p[_G], p[_BABS], p[_A], p[_L], p[_H], 0.5 / p[_L]
 
 
 @njit(**INLINE)
@@ -171,15 +177,13 @@ def axle_forces(U, wf, wr, B, C, D, E, c):
     ``dFx`` is d(F_x)/d(omega) at fixed load (the load's own dependence is
     second order).  ``c`` is :func:`_constants` of the packed parameters.
     """
-    R, u_floor, mg, b_abs, a, L, h = c
-    d_omega = R / max(U, u_floor)                    # d kappa / d omega
-    kf = slip(wf, U, R, u_floor)
-    kr = slip(wr, U, R, u_floor)
+    R, u_floor, mg, b_abs, a, L, h, half_inv_L = c
+    kf, kr, d_omega = slip_pair(wf, wr, U, R, u_floor)      # d_omega: d kappa / d omega
     mu_f, s_f = magic_formula_and_slope(kf, B, C, D, E)
     mu_r, s_r = magic_formula_and_slope(kr, B, C, D, E)
     F_X = mg * (mu_f * b_abs + mu_r * a) / (L + h * (mu_f - mu_r))
-    Fz_f = max(0.5 * (mg * b_abs - h * F_X) / L, 0.0)
-    Fz_r = max(0.5 * (mg * a + h * F_X) / L, 0.0)
+    Fz_f = max((mg * b_abs - h * F_X) * half_inv_L, 0.0)
+    Fz_r = max((mg * a + h * F_X) * half_inv_L, 0.0)
     return kf, kr, Fz_f, Fz_r, mu_f * Fz_f, mu_r * Fz_r, s_f * Fz_f * d_omega, s_r * Fz_r * d_omega
 
 
@@ -212,32 +216,85 @@ def front_force_and_peak(U, wf, wr, B, C, D, E, p, F, F_star):
         F_star[i] = D[i] * r[2]
 
 
+@njit(**INLINE)
+def _substep(U, wf, wr, B, C, D, E, u, h, k, R, inv_m, c):
+    """One linearly implicit sub-step of length ``h`` (``k = h / I_w``) for one particle."""
+    _, _, _, _, Fx_f, Fx_r, dFx_f, dFx_r = axle_forces(U, wf, wr, B, C, D, E, c)
+    bt, bs = brake(u, wf)
+    # Linearly implicit Euler in the wheel spins.
+    gf = -bt - R * Fx_f
+    jf = -bs - R * dFx_f
+    gr = -R * Fx_r
+    jr = -R * dFx_r
+    # Implicit only along stable directions (j < 0); explicit past the peak.
+    wf = wf + k * gf / max(1.0 - k * jf, 1.0)
+    wr = wr + k * gr / max(1.0 - k * jr, 1.0)
+    U = U + h * 2.0 * (Fx_f + Fx_r) * inv_m
+    return U, wf, wr
+
+
 @njit(**KERNEL)
 def advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps):
     """One control period of eq. (10) for every particle, in place on the state columns.
 
-    ``u`` (n,): brake torque per front wheel of each particle [N m].
+    ``u`` (n,) or (1,): brake torque per front wheel of each particle, or one
+    for all [N m].  Each
+    particle takes the sub-steps its own wheel mode needs (``h <= tau_i``, see
+    the module doc).  The first sub-step is one vectorised loop over all
+    particles; the particles that need more are then gathered, most sub-steps
+    first, so that each further sub-step is a contiguous loop over those still
+    moving.
     """
     n = U.size
-    n_sub = _substeps(U, B, C, D, p, substeps, max_substeps)
-    h = p[_DT] / n_sub
-    k = h / p[_IW]
-    R, m = p[_R], p[_M]
+    if u.size != n:
+        u = np.full(n, u[0])
+    R, inv_m, I_w, dt = p[_R], 1.0 / p[_M], p[_IW], p[_DT]
+    inv_Iw = 1.0 / I_w
     c = _constants(p)
-    for _ in range(n_sub):
-        for i in range(n):       # one straight-line body: the compiler vectorises it
-            _, _, _, _, Fx_f, Fx_r, dFx_f, dFx_r = axle_forces(
-                U[i], wf[i], wr[i], B[i], C[i], D[i], E[i], c)
-            bt, bs = brake(u[i], wf[i])
-            # Linearly implicit Euler in the wheel spins.
-            gf = -bt - R * Fx_f
-            jf = -bs - R * dFx_f
-            gr = -R * Fx_r
-            jr = -R * dFx_r
-            # Implicit only along stable directions (j < 0); explicit past the peak.
-            wf[i] = wf[i] + k * gf / max(1.0 - k * jf, 1.0)
-            wr[i] = wr[i] + k * gr / max(1.0 - k * jr, 1.0)
-            U[i] = U[i] + h * 2.0 * (Fx_f + Fx_r) / m
+    Fz_max = p[_M] * p[_G] / 2.0     # a front tyre carrying all of its axle's share and more
+    n_sub = np.empty(n, dtype=np.int64)
+    hs = np.empty(n)
+    count = np.zeros(max_substeps + 1, dtype=np.int64)
+    for i in range(n):
+        stiff = B[i] * C[i] * D[i] / max(U[i], p[_UFLOOR])
+        tau = I_w / (R * R * stiff * Fz_max)
+        need = math.ceil(dt / tau) if tau > 0.0 else 1.0
+        n_sub[i] = int(min(max(substeps, need), max_substeps))
+        hs[i] = dt / n_sub[i]
+        count[n_sub[i]] += 1
+    for i in range(n):             # first sub-step of every particle: vectorised
+        U[i], wf[i], wr[i] = _substep(U[i], wf[i], wr[i], B[i], C[i], D[i], E[i], u[i],
+                                      hs[i], hs[i] * inv_Iw, R, inv_m, c)
+    more = n - count[1]
+    if more == 0:
+        return
+    # The rest, ordered by decreasing sub-step count (counting sort).
+    start = np.zeros(max_substeps + 2, dtype=np.int64)
+    pos = 0
+    for s in range(max_substeps, 1, -1):
+        start[s] = pos
+        pos += count[s]
+    order = np.empty(more, dtype=np.int64)
+    for i in range(n):
+        if n_sub[i] > 1:
+            order[start[n_sub[i]]] = i
+            start[n_sub[i]] += 1
+    Us, wfs, wrs, us, hh = np.empty(more), np.empty(more), np.empty(more), np.empty(more), np.empty(more)
+    Bs, Cs, Ds, Es = np.empty(more), np.empty(more), np.empty(more), np.empty(more)
+    for j in range(more):
+        i = order[j]
+        Us[j], wfs[j], wrs[j], us[j], hh[j] = U[i], wf[i], wr[i], u[i], hs[i]
+        Bs[j], Cs[j], Ds[j], Es[j] = B[i], C[i], D[i], E[i]
+    active = more
+    for s in range(2, n_sub[order[0]] + 1):
+        while active > 0 and n_sub[order[active - 1]] < s:
+            active -= 1
+        for j in range(active):
+            Us[j], wfs[j], wrs[j] = _substep(Us[j], wfs[j], wrs[j], Bs[j], Cs[j], Ds[j], Es[j],
+                                             us[j], hh[j], hh[j] * inv_Iw, R, inv_m, c)
+    for j in range(more):
+        i = order[j]
+        U[i], wf[i], wr[i] = Us[j], wfs[j], wrs[j]
 
 
 @njit(**KERNEL)

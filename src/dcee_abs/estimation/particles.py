@@ -109,40 +109,11 @@ def weighted_covariance(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
     weights : ndarray (n,)
         Non-negative weights (normalised or not).
     """
-    values = np.ascontiguousarray(values, dtype=float)
-    d = values.shape[1]
-    mean, cov = np.empty(d), np.empty((d, d))
-    _weighted_mean_cov(values, np.ascontiguousarray(weights, dtype=float), mean, cov)
-    return cov
-
-
-@njit(**KERNEL)
-def _weighted_mean_cov(values, weights, mean, cov):
-    """Weighted mean ``mu`` and the covariance of eq. (22) into ``mean``, ``cov``."""
-    n, d = values.shape
-    total = 0.0
-    for i in range(n):
-        total += weights[i]
-    mean[:] = 0.0
-    for i in range(n):
-        wi = weights[i] / total
-        for j in range(d):
-            mean[j] += wi * values[i, j]
-    cov[:, :] = 0.0
-    dev = np.empty(d)
-    for i in range(n):
-        wi = weights[i] / total
-        for j in range(d):
-            dev[j] = values[i, j] - mean[j]
-        for j in range(d):
-            wd = wi * dev[j]
-            for k in range(j + 1):
-                cov[j, k] += wd * dev[k]
-    f = n / (n - 1.0)
-    for j in range(d):
-        for k in range(j + 1):
-            cov[j, k] *= f
-            cov[k, j] = cov[j, k]
+    n = values.shape[0]
+    w = weights / weights.sum()
+    mu = w @ values
+    dev = values - mu
+    return (n / (n - 1)) * (dev.T * w) @ dev
 
 
 @njit(**KERNEL)
@@ -168,9 +139,10 @@ def reweight(log_w, loglik, w):
     for i in range(n):
         total += w[i]
     lse = m + math.log(total)
+    inv = 1.0 / total
     for i in range(n):
         log_w[i] -= lse
-        w[i] = exp(log_w[i])
+        w[i] *= inv
     sq = 0.0
     for i in range(n):
         sq += w[i] * w[i]

@@ -62,12 +62,12 @@ class GaussianKernelRegulariser:
         """Jittered copies of ``values`` ``(n, d)`` with covariance ``(scale h_opt)^2 S``."""
         n, d = values.shape
         h = self.scale * bandwidth(n, d)
-        D = lower_factor(S)
-        eps = rng.standard_normal((n, d))
-        jitter = h * (eps @ D.T)
-        if self.floor is not None:
-            floor = np.asarray(self.floor, dtype=float)
-            sd = h * np.sqrt(np.maximum(np.diag(S), 0.0))
-            extra = np.sqrt(np.maximum(floor ** 2 - sd ** 2, 0.0))
-            jitter += rng.standard_normal((n, d)) * extra
-        return values + jitter
+        if self.floor is None:
+            return values + h * (rng.standard_normal((n, d)) @ lower_factor(S).T)
+        # Kernel jitter plus independent floor jitter (variance extra^2 where the
+        # kernel's own is below floor^2) is one Gaussian of covariance
+        # h^2 S + diag(extra^2): drawn at once, with half the random numbers.
+        floor = np.asarray(self.floor, dtype=float)
+        kernel = h * h * S
+        extra2 = np.maximum(floor ** 2 - np.maximum(np.diag(kernel), 0.0), 0.0)
+        return values + rng.standard_normal((n, d)) @ lower_factor(kernel + np.diag(extra2)).T

@@ -9,6 +9,9 @@ from __future__ import annotations
 from typing import Protocol
 
 import numpy as np
+from numba import njit
+
+from ..numerics import KERNEL
 
 
 class Resampler(Protocol):
@@ -20,9 +23,33 @@ class Resampler(Protocol):
 
 
 def _search(weights, points):
-    cdf = np.cumsum(weights)
-    cdf[-1] = 1.0
-    return np.minimum(np.searchsorted(cdf, points, side="right"), len(weights) - 1)
+    """Index of the particle whose share of the cumulative weight holds each point."""
+    out = np.empty(len(points), dtype=np.int64)
+    _inverse_cdf(np.ascontiguousarray(weights, dtype=float),
+                 np.ascontiguousarray(points, dtype=float), out)
+    return out
+
+
+@njit(**KERNEL)
+def _inverse_cdf(weights, points, out):
+    # The cumulative weights (the last forced to 1), then for each point the first
+    # index whose cumulative weight exceeds it (numpy's searchsorted, side="right").
+    n = weights.size
+    cdf = np.empty(n)
+    acc = 0.0
+    for i in range(n):
+        acc += weights[i]
+        cdf[i] = acc
+    cdf[n - 1] = 1.0
+    for j in range(points.size):
+        lo, hi = 0, n
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if cdf[mid] <= points[j]:
+                lo = mid + 1
+            else:
+                hi = mid
+        out[j] = min(lo, n - 1)
 
 
 class StratifiedResampler:

@@ -21,10 +21,8 @@ import math
 
 import numpy as np
 from numba import njit
-from scipy.stats import chi2
 
 from ..numerics import KERNEL
-from .particles import _weighted_mean_cov
 
 
 @dataclass
@@ -91,12 +89,12 @@ class InnovationTrigger:
     needs_P = False
 
     def __post_init__(self):
-        self._limit = float(chi2.ppf(1 - self.alpha, 3 * self.window))
+        self._limit = chi2_upper_quantile(self.alpha, 3 * self.window)
 
     def reset(self) -> None:
         self._nis = deque()
         self._quiet = self.refractory_steps
-        self._limit = float(chi2.ppf(1 - self.alpha, 3 * self.window))
+        self._limit = chi2_upper_quantile(self.alpha, 3 * self.window)
 
     def fires(self, P: float, *, states: np.ndarray, weights: np.ndarray, y: np.ndarray,
               variance: np.ndarray, **_) -> bool:
@@ -116,6 +114,17 @@ class InnovationTrigger:
         return False
 
 
+def chi2_upper_quantile(alpha: float, df: int) -> float:
+    """The ``1 - alpha`` quantile of chi-square with ``df`` degrees of freedom.
+
+    ``scipy.special.chdtri`` (imported here: ``scipy.stats`` would cost a quarter
+    of a second at start-up), called as ``scipy.stats.chi2.ppf`` calls it, so
+    the value is the same to the last bit.
+    """
+    from scipy.special import chdtri
+    return float(chdtri(df, 1.0 - (1.0 - alpha)))
+
+
 @njit(**KERNEL)
 def normalised_innovation(states, weights, y, variance):
     """``nu^T (P_y + R)^-1 nu``, scaled to 3 components, over the finite entries of ``y``.
@@ -124,24 +133,43 @@ def normalised_innovation(states, weights, y, variance):
     ``R = diag(variance)``, ``nu = y - E[x_pred]``; NaN when no entry is finite.
     Solved with a hand-written Cholesky factorisation (at most 3 x 3).
     """
-    k = 0
+    n = states.shape[0]
+    # Weighted mean and covariance of the three states, accumulated in registers.
+    tot = s0 = s1 = s2 = 0.0
+    for i in range(n):
+        wi = weights[i]
+        tot += wi
+        s0 += wi * states[i, 0]
+        s1 += wi * states[i, 1]
+        s2 += wi * states[i, 2]
+    m0, m1, m2 = s0 / tot, s1 / tot, s2 / tot
+    c00 = c01 = c02 = c11 = c12 = c22 = 0.0
+    for i in range(n):
+        wi = weights[i]
+        d0, d1, d2 = states[i, 0] - m0, states[i, 1] - m1, states[i, 2] - m2
+        c00 += wi * d0 * d0
+        c01 += wi * d0 * d1
+        c02 += wi * d0 * d2
+        c11 += wi * d1 * d1
+        c12 += wi * d1 * d2
+        c22 += wi * d2 * d2
+    f = n / (n - 1.0) / tot
+    full = np.array([[c00, c01, c02], [c01, c11, c12], [c02, c12, c22]]) * f
+    mean = (m0, m1, m2)
     idx = np.empty(3, dtype=np.int64)
+    k = 0
     for j in range(3):
         if math.isfinite(y[j]):
             idx[k] = j
             k += 1
     if k == 0:
         return np.nan
-    sub = np.empty((states.shape[0], k))
-    for i in range(states.shape[0]):
-        for a in range(k):
-            sub[i, a] = states[i, idx[a]]
-    mean, cov = np.empty(k), np.empty((k, k))
-    _weighted_mean_cov(sub, weights, mean, cov)
-    nu = np.empty(k)
+    cov, nu = np.empty((k, k)), np.empty(k)
     for a in range(k):
+        for b in range(k):
+            cov[a, b] = full[idx[a], idx[b]]
         cov[a, a] += variance[idx[a]]
-        nu[a] = y[idx[a]] - mean[a]
+        nu[a] = y[idx[a]] - mean[idx[a]]
     # Cholesky cov = L L^T, then z = L^-1 nu and nu^T cov^-1 nu = z^T z.
     L = np.zeros((k, k))
     for a in range(k):

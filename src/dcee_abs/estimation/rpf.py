@@ -19,7 +19,7 @@ the torque ``u_{k-1}`` applied since the last one:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -39,9 +39,11 @@ from .threshold import AdaptiveThreshold
 DEFAULT_TRIGGER = "innovation"
 
 
-@dataclass(frozen=True)
 class Posterior:
     """The filter's belief after a step.
+
+    The summaries are computed when first read (a controller that needs only
+    the weights or the mean does not pay for the spread and the extremes).
 
     Attributes
     ----------
@@ -57,13 +59,34 @@ class Posterior:
         The particles themselves (the filter's own array: do not modify).
     """
 
-    mean: np.ndarray
-    std: np.ndarray
-    minimum: np.ndarray
-    maximum: np.ndarray
-    n_eff: float
-    weights: np.ndarray
-    particles: ParticleSet
+    def __init__(self, values: np.ndarray, weights: np.ndarray, particles: ParticleSet) -> None:
+        self._values = values            # this step's array: the filter makes a new one each step
+        self.weights = weights
+        self.particles = particles
+        self.n_eff = 1.0 / float(weights @ weights)
+
+    @cached_property
+    def mean(self) -> np.ndarray:
+        return self.weights @ self._values
+
+    @cached_property
+    def _spread(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        d = self._values.shape[1]
+        mean, std, lo, hi = np.empty(d), np.empty(d), np.empty(d), np.empty(d)
+        summarise(self._values, self.weights, mean, std, lo, hi)
+        return std, lo, hi
+
+    @property
+    def std(self) -> np.ndarray:
+        return self._spread[0]
+
+    @property
+    def minimum(self) -> np.ndarray:
+        return self._spread[1]
+
+    @property
+    def maximum(self) -> np.ndarray:
+        return self._spread[2]
 
     def __getitem__(self, name: str) -> float:
         return float(self.mean[COL[name]])
@@ -260,13 +283,7 @@ class RegularizedParticleFilter:
         return self._post
 
     def _summarise(self) -> Posterior:
-        ps = self.particles
-        w = self._w
-        d = ps.values.shape[1]
-        mean, std, lo, hi = np.empty(d), np.empty(d), np.empty(d), np.empty(d)
-        summarise(ps.values, w, mean, std, lo, hi)
-        return Posterior(mean=mean, std=std, minimum=lo, maximum=hi,
-                         n_eff=1.0 / float(w @ w), weights=w, particles=ps)
+        return Posterior(self.particles.values, self._w, self.particles)
 
 
 __all__ = ["RegularizedParticleFilter", "Posterior", "FIELDS"]

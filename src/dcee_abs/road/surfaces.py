@@ -25,7 +25,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from ..errors import InputError
 from .tyre import magic_formula
@@ -103,6 +102,7 @@ def _peak(coefficients: tuple[float, float, float, float]) -> tuple[float, float
     if i == 0:  # no interior peak: the most friction is at full lock
         return -1.0, float(-mu[0])
     lo, hi = grid[i - 1], grid[min(i + 1, grid.size - 1)]
+    from scipy.optimize import minimize_scalar     # here: it costs 0.1 s to import
     res = minimize_scalar(lambda k: float(magic_formula(k, B, C, D, E)),
                           bounds=(lo, hi), method="bounded", options={"xatol": 1e-9})
     return float(res.x), float(-res.fun)

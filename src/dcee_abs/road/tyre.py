@@ -43,7 +43,7 @@ def magic_formula(kappa: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike,
     numpy.ndarray
         Friction coefficient ``mu`` [-], same sign as ``kappa``.
     """
-    return _magic_formula_ufunc(kappa, B, C, D, E)
+    return _magic_formula_ufunc(*_floats(kappa, B, C, D, E))
 
 
 def slip_ratio(omega: ArrayLike, U: ArrayLike, R: float,
@@ -69,7 +69,7 @@ def slip_ratio(omega: ArrayLike, U: ArrayLike, R: float,
     numpy.ndarray
         Slip ratio [-], negative under braking.
     """
-    return _slip_ratio_ufunc(omega, U, R, u_floor)
+    return _slip_ratio_ufunc(*_floats(omega, U, R, u_floor))
 
 
 @njit(**INLINE)
@@ -78,9 +78,26 @@ def slip(omega: float, U: float, R: float, u_floor: float) -> float:
     return (omega * R - U) / max(U, u_floor)
 
 
-@vectorize(["float64(float64, float64, float64, float64)"], **UFUNC)
+@njit(**INLINE)
+def slip_pair(omega_a: float, omega_b: float, U: float, R: float,
+              u_floor: float) -> tuple[float, float, float]:
+    """Eq. (9) for two wheels over the same ground speed, with one division.
+
+    Returns ``(kappa_a, kappa_b, d kappa / d omega)``; the same equation as
+    :func:`slip`, written for the estimator's axle pair.
+    """
+    inv = 1.0 / max(U, u_floor)
+    return (omega_a * R - U) * inv, (omega_b * R - U) * inv, R * inv
+
+
+@vectorize(**UFUNC)
 def _slip_ratio_ufunc(omega, U, R, u_floor):
     return slip(omega, U, R, u_floor)
+
+
+def _floats(*args):
+    """Arguments as float arrays: the compiled ufuncs then need one signature only."""
+    return [np.asarray(a, dtype=float) for a in args]
 
 
 def braking_slip(kappa: ArrayLike) -> np.ndarray:
@@ -99,7 +116,7 @@ def magic_formula_slope(kappa: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLi
     Used by the estimator's semi-implicit wheel update; same broadcasting as
     :func:`magic_formula`.
     """
-    return _magic_formula_slope_ufunc(kappa, B, C, D, E)
+    return _magic_formula_slope_ufunc(*_floats(kappa, B, C, D, E))
 
 
 @njit(**INLINE)
@@ -126,14 +143,11 @@ def magic_formula_and_slope(kappa: float, B: float, C: float, D: float,
     return mu, dmu
 
 
-_SIG = ["float64(float64, float64, float64, float64, float64)"]
-
-
-@vectorize(_SIG, **UFUNC)
+@vectorize(**UFUNC)
 def _magic_formula_ufunc(kappa, B, C, D, E):
     return magic_formula_and_slope(kappa, B, C, D, E)[0]
 
 
-@vectorize(_SIG, **UFUNC)
+@vectorize(**UFUNC)
 def _magic_formula_slope_ufunc(kappa, B, C, D, E):
     return magic_formula_and_slope(kappa, B, C, D, E)[1]

@@ -12,6 +12,7 @@ from __future__ import annotations
 from numba import njit, vectorize
 
 from ..numerics import INLINE, UFUNC
+from ..road.tyre import _floats
 
 #: Brake torque regularisation width near zero wheel speed [rad/s].
 OMEGA_EPS = 1.0
@@ -32,12 +33,12 @@ def brake_torque(u, omega):
     ndarray
         The torque magnitude; the wheel sees ``T = -brake_torque(u, omega)``.
     """
-    return _brake_torque_ufunc(u, omega)
+    return _brake_torque_ufunc(*_floats(u, omega))
 
 
 def brake_torque_slope(u, omega):
     """d(brake_torque)/d(omega) [N m s/rad]: ``u / omega_eps`` inside the band, else 0."""
-    return _brake_torque_slope_ufunc(u, omega)
+    return _brake_torque_slope_ufunc(*_floats(u, omega))
 
 
 @njit(**INLINE)
@@ -49,11 +50,11 @@ def brake(u: float, omega: float) -> tuple[float, float]:
     return torque, slope
 
 
-@vectorize(["float64(float64, float64)"], **UFUNC)
+@vectorize(**UFUNC)
 def _brake_torque_ufunc(u, omega):
     return brake(u, omega)[0]
 
 
-@vectorize(["float64(float64, float64)"], **UFUNC)
+@vectorize(**UFUNC)
 def _brake_torque_slope_ufunc(u, omega):
     return brake(u, omega)[1]
