@@ -325,3 +325,46 @@ def test_model_per_particle_torque_equals_one_call_per_torque():
     together = model.predict(np.vstack([chi, chi]), np.array([500.0, 500.0, 1500.0, 1500.0]))
     assert np.array_equal(together[:2], model.predict(chi, 500.0))
     assert np.array_equal(together[2:], model.predict(chi, 1500.0))
+
+
+def test_substep_rules_agree_on_the_stiffest_particle_and_converge():
+    """'particle' gives each particle its own count; the stiffest one's update is the
+    same as under 'stiffest', and both approach a fine-step reference."""
+    stiff = [1.0, 0.8 / VEH.R, 1.0 / VEH.R, 20.0, 1.6, 1.5, 0.5]        # needs many sub-steps
+    soft = [1.0, 0.9 / VEH.R, 1.0 / VEH.R, 5.0, 1.3, 0.4, 0.5]          # needs few
+    chi = np.array([stiff, soft])
+    each = DoubleCornerModel(VEH).predict(chi, 500.0)
+    same = DoubleCornerModel(VEH, substep_rule="stiffest").predict(chi, 500.0)
+    ref = DoubleCornerModel(VEH, substeps=400, max_substeps=400).predict(chi, 500.0)
+    assert np.array_equal(each[0], same[0])
+    assert not np.array_equal(each[1], same[1])
+    for x in (each, same):
+        assert np.all(np.abs(x[:, 1] - ref[:, 1]) * VEH.R < 0.03)     # m/s of wheel speed
+    with pytest.raises(ValueError, match="substep_rule"):
+        DoubleCornerModel(VEH, substep_rule="adaptive")
+
+
+def test_two_draw_floor_jitter_is_the_previous_formula():
+    S = _badly_scaled_covariance()
+    n, floor = 500, (0.0, 0.0, 0.0, 0.1, 0.01, 0.01, 0.1)
+    got = GaussianKernelRegulariser(floor=floor, joint_draw=False).regularise(
+        np.zeros((n, 7)), S, np.random.default_rng(7))
+    rng = np.random.default_rng(7)
+    h = bandwidth(n, 7)
+    jitter = h * (rng.standard_normal((n, 7)) @ np.linalg.cholesky(S).T)
+    extra = np.sqrt(np.maximum(np.asarray(floor) ** 2 - (h * np.sqrt(np.diag(S))) ** 2, 0.0))
+    jitter += rng.standard_normal((n, 7)) * extra
+    assert np.array_equal(got, jitter)
+
+
+def test_compiled_search_matches_numpy_searchsorted():
+    from dcee_abs.estimation.resampling import _search
+    rng = np.random.default_rng(8)
+    for n, m in [(2000, 2000), (2000, 40), (5, 100), (1, 3)]:
+        w = rng.random(n)
+        w /= w.sum()
+        cdf = np.cumsum(w)
+        cdf[-1] = 1.0
+        for points in (np.sort(rng.random(m)), rng.random(m), np.r_[cdf[: min(n, m)], 1.0]):
+            ref = np.minimum(np.searchsorted(cdf, points, side="right"), n - 1)
+            assert np.array_equal(_search(w, points), ref)

@@ -33,7 +33,7 @@ from numba import njit
 
 from ..numerics import KERNEL, exp
 
-from ..estimation import (GaussianKernelRegulariser, RegularizedParticleFilter,
+from ..estimation import (DoubleCornerModel, GaussianKernelRegulariser, RegularizedParticleFilter,
                           StratifiedResampler)
 from ..estimation.model import advance, columns, front_force_and_peak
 from ..estimation.particles import COL
@@ -80,6 +80,14 @@ class DCEEController:
         controller backs the torque off at once), which the innovation test
         misses.  Not before 0.1 s, nor within 0.1 s of a reset; off with
         retrogressive resampling.  None: off.
+    substep_rule : {"particle", "stiffest"}
+        The filter model's sub-step rule (see
+        :class:`~dcee_abs.estimation.DoubleCornerModel`).
+    joint_jitter : bool
+        The regulariser's one-draw jitter (see
+        :class:`~dcee_abs.estimation.GaussianKernelRegulariser`).  With
+        ``substep_rule="stiffest", joint_jitter=False`` the filter runs the
+        algorithm of version 0.1 (see ``docs/performance.md``).
     """
 
     name: ClassVar[str] = "dcee"
@@ -90,7 +98,8 @@ class DCEEController:
     def __init__(self, particles: int = 2000, actions=DEFAULT_ACTIONS, M: int = 40,
                  sigma_f: float = 250.0, cost: str = "squared", retrogressive: bool = True,
                  trigger: str = "innovation", roughening=DEFAULT_ROUGHENING,
-                 gap_reset: tuple[float, float] | None = DEFAULT_GAP_RESET) -> None:
+                 gap_reset: tuple[float, float] | None = DEFAULT_GAP_RESET,
+                 substep_rule: str = "particle", joint_jitter: bool = True) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
             raise ValueError(f"actions {actions!r} must be two or more finite increments")
@@ -111,6 +120,10 @@ class DCEEController:
         if gap_reset is not None and not (0 < gap_reset[0] < 1 and gap_reset[1] > 0):
             raise ValueError(f"gap_reset {gap_reset!r} must be (fraction in (0, 1), seconds > 0)")
         self.gap_reset = gap_reset
+        if substep_rule not in ("particle", "stiffest"):
+            raise ValueError(f"substep_rule {substep_rule!r} must be 'particle' or 'stiffest'")
+        self.substep_rule = substep_rule
+        self.joint_jitter = bool(joint_jitter)
         self.filter: RegularizedParticleFilter | None = None
         self._resampler = StratifiedResampler()
         self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
@@ -120,7 +133,8 @@ class DCEEController:
         return (f"{self.particles} particles, actions {tuple(float(a) for a in self.actions)} "
                 f"N m, M={self.M}, sigma_f={self.sigma_f:g} N, cost={self.cost}, "
                 f"roughening={self.roughening}, retrogressive="
-                f"{self.trigger if self.retrogressive else 'off'}, gap_reset={self.gap_reset}")
+                f"{self.trigger if self.retrogressive else 'off'}, gap_reset={self.gap_reset}, "
+                f"substep_rule={self.substep_rule}, joint_jitter={self.joint_jitter}")
 
     @property
     def diagnostics(self):
@@ -144,9 +158,11 @@ class DCEEController:
         self._rng = context.rng
         self.filter = RegularizedParticleFilter(
             context.vehicle, self.particles, dt=context.dt,
+            model=DoubleCornerModel(context.vehicle, dt=context.dt, substep_rule=self.substep_rule),
             trigger=self.trigger if self.retrogressive else None,
-            regulariser=GaussianKernelRegulariser(floor=self.roughening) if self.roughening
-            else None)
+            regulariser=GaussianKernelRegulariser(floor=self.roughening,
+                                                  joint_draw=self.joint_jitter)
+            if self.roughening else None)
         self._u = 0.0
         self._P: float | None = None
         self._gap_time = 0.0
@@ -209,19 +225,19 @@ class DCEEController:
         model = self.filter.model
         out = np.empty((3, u.size))
         _evaluate(np.ascontiguousarray(sub, dtype=float), np.asarray(u, dtype=float), model._p,
-                  model.substeps, model.max_substeps, self.sigma_f, out)
+                  model.substeps, model.max_substeps, model.each_particle, self.sigma_f, out)
         return out[0], out[1], out[2]
 
 
 @njit(**KERNEL)
-def _evaluate(sub, u, p, substeps, max_substeps, sigma_f, out):
+def _evaluate(sub, u, p, substeps, max_substeps, each_particle, sigma_f, out):
     """Step 2-3 of the module doc in one compiled call (see DCEEController.evaluate)."""
     A, M = u.size, sub.shape[0]
     U, wf, wr, B, C, D, E = columns(sub, A)               # action-major copies of the M particles
     u_all = np.empty(A * M)
     for a in range(A):
         u_all[a * M:(a + 1) * M] = u[a]
-    advance(U, wf, wr, B, C, D, E, u_all, p, substeps, max_substeps)
+    advance(U, wf, wr, B, C, D, E, u_all, p, substeps, max_substeps, each_particle)
     F, F_star = np.empty(A * M), np.empty(A * M)
     front_force_and_peak(U, wf, wr, B, C, D, E, p, F, F_star)
     dual_terms(F.reshape(A, M), F_star.reshape(A, M), sigma_f, out)
@@ -247,11 +263,15 @@ def dual_terms(F, F_star, sigma_f, out):
         F_j[:] = 0.0
         Fs_j[:] = 0.0
         P_j[:] = 0.0
-        # Inner loops run over the hypotheses j and accumulate per j: vectorised.
+        # The kernel is symmetric in (m, j): half of it, then the mirror image.
         for m in range(M):
-            for j in range(M):
+            for j in range(m + 1):
                 d = (f[m] - f[j]) / sigma_f
                 w[m, j] = exp(-0.5 * d * d)
+        for m in range(M):
+            for j in range(m + 1, M):
+                w[m, j] = w[j, m]
+        # Inner loops run over the hypotheses j and accumulate per j: vectorised.
         for m in range(M):
             for j in range(M):
                 total[j] += w[m, j]

@@ -88,6 +88,10 @@ class DoubleCornerModel:
         Most sub-steps per period (reached only near standstill).
     u_floor : float
         Floor of the slip denominator [m/s].
+    substep_rule : {"particle", "stiffest"}
+        Each particle takes the sub-steps its own wheel mode needs (default), or
+        every particle takes the stiffest one's count (version 0.1; slower, see
+        ``docs/performance.md``).
     """
 
     vehicle: VehicleParams
@@ -95,13 +99,21 @@ class DoubleCornerModel:
     substeps: int = 1
     max_substeps: int = 40
     u_floor: float = U_FLOOR
+    substep_rule: str = "particle"
 
     def __post_init__(self):
         if self.substeps < 1:
             raise ValueError(f"substeps={self.substeps!r} must be >= 1")
+        if self.substep_rule not in ("particle", "stiffest"):
+            raise ValueError(f"substep_rule {self.substep_rule!r} must be 'particle' or 'stiffest'")
         v = self.vehicle
         object.__setattr__(self, "_p", np.array(
             [v.m, v.g, v.R, v.I_w, v.a, -v.b, v.L, v.h, self.u_floor, self.dt], dtype=float))
+
+    @property
+    def each_particle(self) -> bool:
+        """Whether each particle takes its own sub-step count."""
+        return self.substep_rule == "particle"
 
     def substeps_for(self, U, B, C, D) -> int:
         """Sub-steps that resolve the stiffest particle's wheel mode (see module doc);
@@ -143,7 +155,7 @@ class DoubleCornerModel:
         if u_arr.size != 1 and u_arr.size != values.shape[0]:
             raise ValueError(f"u has {u_arr.size} torques for {values.shape[0]} particles")
         out = np.empty_like(values)
-        _predict(values, u_arr, self._p, self.substeps, self.max_substeps, out)
+        _predict(values, u_arr, self._p, self.substeps, self.max_substeps, self.each_particle, out)
         return out
 
     def braking_force_and_peak(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -234,7 +246,7 @@ def _substep(U, wf, wr, B, C, D, E, u, h, k, R, inv_m, c):
 
 
 @njit(**KERNEL)
-def advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps):
+def advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps, each_particle=True):
     """One control period of eq. (10) for every particle, in place on the state columns.
 
     ``u`` (n,) or (1,): brake torque per front wheel of each particle, or one
@@ -243,7 +255,7 @@ def advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps):
     the module doc).  The first sub-step is one vectorised loop over all
     particles; the particles that need more are then gathered, most sub-steps
     first, so that each further sub-step is a contiguous loop over those still
-    moving.
+    moving.  ``each_particle=False``: every particle takes the largest count.
     """
     n = U.size
     if u.size != n:
@@ -260,6 +272,12 @@ def advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps):
         tau = I_w / (R * R * stiff * Fz_max)
         need = math.ceil(dt / tau) if tau > 0.0 else 1.0
         n_sub[i] = int(min(max(substeps, need), max_substeps))
+    if not each_particle:
+        most = 1
+        for i in range(n):
+            most = max(most, n_sub[i])
+        n_sub[:] = most
+    for i in range(n):
         hs[i] = dt / n_sub[i]
         count[n_sub[i]] += 1
     for i in range(n):             # first sub-step of every particle: vectorised
@@ -267,6 +285,12 @@ def advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps):
                                       hs[i], hs[i] * inv_Iw, R, inv_m, c)
     more = n - count[1]
     if more == 0:
+        return
+    if more == n and count[n_sub[0]] == n:      # one count for all: no reordering needed
+        for _ in range(1, n_sub[0]):
+            for i in range(n):
+                U[i], wf[i], wr[i] = _substep(U[i], wf[i], wr[i], B[i], C[i], D[i], E[i], u[i],
+                                              hs[i], hs[i] * inv_Iw, R, inv_m, c)
         return
     # The rest, ordered by decreasing sub-step count (counting sort).
     start = np.zeros(max_substeps + 2, dtype=np.int64)
@@ -321,9 +345,9 @@ def _force_and_peak(values, p, F, F_star):
 
 
 @njit(**KERNEL)
-def _predict(values, u, p, substeps, max_substeps, out):
+def _predict(values, u, p, substeps, max_substeps, each_particle, out):
     U, wf, wr, B, C, D, E = columns(values)
-    advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps)
+    advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps, each_particle)
     for i in range(values.shape[0]):
         out[i, 0], out[i, 1], out[i, 2] = U[i], wf[i], wr[i]
         out[i, 3], out[i, 4], out[i, 5], out[i, 6] = B[i], C[i], D[i], E[i]

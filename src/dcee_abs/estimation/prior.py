@@ -15,6 +15,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
+
+from ..numerics import KERNEL
 
 from .particles import N_X
 
@@ -45,10 +48,11 @@ class UniformPrior:
 
     def contains(self, values: np.ndarray) -> np.ndarray:
         """Mask of particles whose parameters lie inside the prior's support."""
-        m = np.ones(len(values), dtype=bool)
-        for col, (lo, hi) in zip(range(3, 7), (self.B, self.C, self.D, self.E)):
-            m &= (values[:, col] >= lo) & (values[:, col] <= hi)
-        return m
+        lo = np.array([self.B[0], self.C[0], self.D[0], self.E[0]])
+        hi = np.array([self.B[1], self.C[1], self.D[1], self.E[1]])
+        out = np.empty(len(values), dtype=np.bool_)
+        _inside(np.asarray(values, dtype=float), lo, hi, out)
+        return out
 
     def sample(self, y0: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
         """``(n, 7)`` particles around the first measurement ``y0`` = [U, omega_f, omega_r]."""
@@ -57,6 +61,16 @@ class UniformPrior:
         out[:, :3] = y0 + half * (2.0 * rng.random((n, 3)) - 1.0)
         out[:, 3:] = self.sample_params(n, rng)
         return out
+
+
+@njit(**KERNEL)
+def _inside(values, lo, hi, out):
+    for i in range(values.shape[0]):
+        ok = True
+        for j in range(4):
+            x = values[i, 3 + j]
+            ok = ok and lo[j] <= x <= hi[j]
+        out[i] = ok
 
 
 def physical(values: np.ndarray) -> np.ndarray:

@@ -52,10 +52,15 @@ class GaussianKernelRegulariser:
         the components' units; ``None`` (the paper's) for none.  A floor on the
         tyre parameters ("roughening", Gordon et al. 1993) keeps a collapsed
         particle set able to move.
+    joint_draw : bool
+        With a floor: draw the kernel and the floor jitter as one Gaussian
+        (default; half the random numbers), or as two (version 0.1).  Same
+        distribution, different random streams.
     """
 
     scale: float = 1.0
     floor: tuple[float, ...] | None = None
+    joint_draw: bool = True
 
     def regularise(self, values: np.ndarray, S: np.ndarray,
                    rng: np.random.Generator) -> np.ndarray:
@@ -68,6 +73,12 @@ class GaussianKernelRegulariser:
         # kernel's own is below floor^2) is one Gaussian of covariance
         # h^2 S + diag(extra^2): drawn at once, with half the random numbers.
         floor = np.asarray(self.floor, dtype=float)
+        if not self.joint_draw:
+            jitter = h * (rng.standard_normal((n, d)) @ lower_factor(S).T)
+            extra = np.sqrt(np.maximum(floor ** 2 - (h * np.sqrt(np.maximum(np.diag(S), 0.0))) ** 2,
+                                       0.0))
+            jitter += rng.standard_normal((n, d)) * extra
+            return values + jitter
         kernel = h * h * S
         extra2 = np.maximum(floor ** 2 - np.maximum(np.diag(kernel), 0.0), 0.0)
         return values + rng.standard_normal((n, d)) @ lower_factor(kernel + np.diag(extra2)).T

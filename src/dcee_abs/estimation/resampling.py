@@ -41,6 +41,18 @@ def _inverse_cdf(weights, points, out):
         acc += weights[i]
         cdf[i] = acc
     cdf[n - 1] = 1.0
+    ordered = True
+    for j in range(1, points.size):
+        if points[j] < points[j - 1]:
+            ordered = False
+            break
+    if ordered:                    # stratified and systematic points: one merge pass
+        i = 0
+        for j in range(points.size):
+            while i < n - 1 and cdf[i] <= points[j]:
+                i += 1
+            out[j] = i
+        return
     for j in range(points.size):
         lo, hi = 0, n
         while lo < hi:
