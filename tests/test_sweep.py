@@ -83,7 +83,18 @@ def test_resume_runs_only_what_is_missing(campaign, local, tmp_path, capsys):
     pd.testing.assert_frame_equal(_rows(out), _rows(local))
 
 
-def test_interrupted_sweep_loses_only_runs_in_flight(campaign, local, tmp_path):
+# Long enough (60 stops, about 15 s on one worker) that the interrupt lands mid-campaign.
+LONG_CAMPAIGN = """
+controllers = ["oracle", "none"]
+surfaces = ["dry", "wet", "snow"]
+speeds = [20.0]
+seeds = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+"""
+
+
+def test_interrupted_sweep_loses_only_runs_in_flight(tmp_path):
+    campaign = tmp_path / "long.toml"
+    campaign.write_text(LONG_CAMPAIGN)
     out = tmp_path / "killed"
     proc = subprocess.Popen([sys.executable, "-m", "dcee_abs.cli", "sweep", str(campaign),
                              "--out", str(out), "--workers", "1"],
@@ -95,12 +106,13 @@ def test_interrupted_sweep_loses_only_runs_in_flight(campaign, local, tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "Traceback" not in err and "run the same command" in err
     saved = list((out / "runs").glob("*.json"))
-    assert 3 <= len(saved) < 24
-    for p in saved:
-        json.loads(p.read_text())                    # every saved run is whole
+    assert 3 <= len(saved) < 60
+    before = {p.name: json.loads(p.read_text()) for p in saved}   # every saved run is whole
     assert not list((out / "runs").glob(".*tmp"))
     assert main(["sweep", str(campaign), "--out", str(out), "--workers", "2"]) == 0
-    pd.testing.assert_frame_equal(_rows(out), _rows(local))
+    assert len(_rows(out)) == 60 and len(list((out / "runs").glob("*.json"))) == 60
+    for name, record in before.items():                            # kept, not re-run
+        assert json.loads((out / "runs" / name).read_text()) == record
 
 
 @pytest.mark.parametrize("text,needle", [
