@@ -121,3 +121,31 @@ def test_stiff_wheel_mode_stays_finite_at_low_speed(plant):
     t, s = run(plant, s, 800.0, 0.3)
     assert np.all(np.isfinite(s)) and s[S.U] < 1.0
     assert math.isfinite(plant.evaluate(t, s, 800.0).kappa[0])
+
+
+@pytest.mark.parametrize("kind", ["time", "distance"])
+def test_a_road_the_kernel_cannot_read_gives_the_same_motion(kind):
+    """The compiled RK4 reads our roads as a table; any other road is looked up in
+    Python at every stage. Both paths integrate the same derivative."""
+    from dcee_abs.road import WET, DistanceSwitchRoad, TimeSwitchRoad
+    ours = TimeSwitchRoad(DRY, WET, 0.0105) if kind == "time" else DistanceSwitchRoad(DRY, WET, 0.2)
+
+    class Custom:                                   # same surfaces, unknown type
+        def surfaces_at(self, t, x_front, x_rear):
+            return ours.surfaces_at(t, x_front, x_rear)
+
+        def surface_sequence(self):
+            return ours.surface_sequence()
+
+    fast, slow = SevenDofPlant(VEH, ours), SevenDofPlant(VEH, Custom())
+    assert fast._table is not None and slow._table is None
+    s1 = s2 = fast.initial_state(20.0)
+    for k in range(30):
+        s1 = fast.step(k * 1e-3, s1, 1500.0, 1e-3)
+        s2 = slow.step(k * 1e-3, s2, 1500.0, 1e-3)
+    assert np.allclose(s1, s2, rtol=1e-12, atol=1e-12)
+    dry = SevenDofPlant(VEH, UniformRoad(DRY))
+    s3 = dry.initial_state(20.0)
+    for k in range(30):
+        s3 = dry.step(k * 1e-3, s3, 1500.0, 1e-3)
+    assert abs(s1[S.OMEGA_1] - s3[S.OMEGA_1]) > 0.1              # the switch happened
