@@ -96,9 +96,12 @@ def test_interrupted_sweep_loses_only_runs_in_flight(tmp_path):
     campaign = tmp_path / "long.toml"
     campaign.write_text(LONG_CAMPAIGN)
     out = tmp_path / "killed"
+    # SIGINT back to its default in the child: a shell starts background jobs with it
+    # ignored, and Python keeps an ignored SIGINT ignored.
     proc = subprocess.Popen([sys.executable, "-m", "dcee_abs.cli", "sweep", str(campaign),
                              "--out", str(out), "--workers", "1"],
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
     while time.time() < deadline and len(list((out / "runs").glob("*.json"))) < 3:
         time.sleep(0.05)
