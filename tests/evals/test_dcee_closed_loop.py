@@ -43,8 +43,6 @@ def test_dcee_dry_to_wet_no_lock_and_tracks_the_peak(road, seed):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="measured ratio 1.046 mean, 1.057 worst over 4 seeds "
-                   "(time switch) and 1.046 / 1.055 (distance): docs/dcee_results.md")
 @pytest.mark.parametrize("road", [TimeSwitchRoad(DRY, WET, 0.5), DistanceSwitchRoad(DRY, WET, 9.0)],
                          ids=["time", "distance"])
 def test_dcee_dry_to_wet_within_five_percent(road):

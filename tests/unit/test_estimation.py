@@ -368,3 +368,19 @@ def test_compiled_search_matches_numpy_searchsorted():
         for points in (np.sort(rng.random(m)), rng.random(m), np.r_[cdf[: min(n, m)], 1.0]):
             ref = np.minimum(np.searchsorted(cdf, points, side="right"), n - 1)
             assert np.array_equal(_search(w, points), ref)
+
+
+def test_relative_floor_scales_with_the_mean_and_the_larger_floor_applies():
+    S = np.diag([1e-8] * 7)                       # a collapsed set: only floors move it
+    n = 100_000
+    values = np.zeros((n, 7))
+    values[:, 5] = 1.3                            # D of every particle
+    values[:, 3] = 10.0
+    reg = GaussianKernelRegulariser(floor=(0, 0, 0, 0.1, 0, 0.01, 0),
+                                    relative_floor=(0, 0, 0, 0, 0, 0.015, 0))
+    sd = (reg.regularise(values, S, np.random.default_rng(9)) - values).std(axis=0)
+    assert sd[5] == pytest.approx(0.015 * 1.3, rel=0.02)           # relative wins on dry
+    assert sd[3] == pytest.approx(0.1, rel=0.02)                    # absolute elsewhere
+    values[:, 5] = 0.3                                              # snow: absolute wins
+    sd = (reg.regularise(values, S, np.random.default_rng(9)) - values).std(axis=0)
+    assert sd[5] == pytest.approx(0.01, rel=0.02)

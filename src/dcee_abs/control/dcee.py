@@ -43,6 +43,9 @@ from .base import ControlContext, Measurement
 DEFAULT_ACTIONS = (-400.0, -100.0, -25.0, 0.0, 25.0, 100.0, 400.0)
 #: Smallest regularisation jitter [U, omega_f, omega_r, B, C, D, E] (see docs/dcee.md).
 DEFAULT_ROUGHENING = (0.0, 0.0, 0.0, 0.1, 0.01, 0.01, 0.1)
+#: Floor in proportion to the mean of each component, the larger floor applying:
+#: 1.5 % of the believed peak D (see docs/dcee.md).
+DEFAULT_RELATIVE_ROUGHENING = (0.0, 0.0, 0.0, 0.0, 0.0, 0.015, 0.0)
 #: Force-gap reset: (relative gap (F*_bar - F_bar) / F*_bar, seconds it must last).
 DEFAULT_GAP_RESET = (0.15, 0.05)
 
@@ -71,6 +74,9 @@ class DCEEController:
         Smallest jitter standard deviation of the filter's regularisation per
         component (units of ``[U, omega_f, omega_r, B, C, D, E]``), or None for
         the paper's pure ``h_opt`` kernel.
+    relative_roughening : tuple of 7 floats or None
+        A further floor, in proportion to each component's mean over the
+        particles (default: 1.5 % on D); the larger floor applies.  None: off.
     gap_reset : (float, float) or None
         ``(g, T)``: when the chosen action's predicted force stays below its
         predicted peak by more than the fraction ``g`` for ``T`` seconds, the
@@ -99,7 +105,8 @@ class DCEEController:
                  sigma_f: float = 250.0, cost: str = "squared", retrogressive: bool = True,
                  trigger: str = "innovation", roughening=DEFAULT_ROUGHENING,
                  gap_reset: tuple[float, float] | None = DEFAULT_GAP_RESET,
-                 substep_rule: str = "particle", joint_jitter: bool = True) -> None:
+                 substep_rule: str = "particle", joint_jitter: bool = True,
+                 relative_roughening=DEFAULT_RELATIVE_ROUGHENING) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
             raise ValueError(f"actions {actions!r} must be two or more finite increments")
@@ -124,6 +131,7 @@ class DCEEController:
             raise ValueError(f"substep_rule {substep_rule!r} must be 'particle' or 'stiffest'")
         self.substep_rule = substep_rule
         self.joint_jitter = bool(joint_jitter)
+        self.relative_roughening = relative_roughening
         self.filter: RegularizedParticleFilter | None = None
         self._resampler = StratifiedResampler()
         self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
@@ -132,7 +140,7 @@ class DCEEController:
         """The settings in one line."""
         return (f"{self.particles} particles, actions {tuple(float(a) for a in self.actions)} "
                 f"N m, M={self.M}, sigma_f={self.sigma_f:g} N, cost={self.cost}, "
-                f"roughening={self.roughening}, retrogressive="
+                f"roughening={self.roughening}, relative={self.relative_roughening}, retrogressive="
                 f"{self.trigger if self.retrogressive else 'off'}, gap_reset={self.gap_reset}, "
                 f"substep_rule={self.substep_rule}, joint_jitter={self.joint_jitter}")
 
@@ -161,8 +169,9 @@ class DCEEController:
             model=DoubleCornerModel(context.vehicle, dt=context.dt, substep_rule=self.substep_rule),
             trigger=self.trigger if self.retrogressive else None,
             regulariser=GaussianKernelRegulariser(floor=self.roughening,
+                                                  relative_floor=self.relative_roughening,
                                                   joint_draw=self.joint_jitter)
-            if self.roughening else None)
+            if self.roughening or self.relative_roughening else None)
         self._u = 0.0
         self._P: float | None = None
         self._gap_time = 0.0

@@ -52,6 +52,10 @@ class GaussianKernelRegulariser:
         the components' units; ``None`` (the paper's) for none.  A floor on the
         tyre parameters ("roughening", Gordon et al. 1993) keeps a collapsed
         particle set able to move.
+    relative_floor : tuple of float or None
+        A floor in proportion to each component's mean magnitude over the
+        resampled particles (e.g. 0.015 on D: 1.5 % of the believed peak);
+        the larger of the two floors applies.
     joint_draw : bool
         With a floor: draw the kernel and the floor jitter as one Gaussian
         (default; half the random numbers), or as two (version 0.1).  Same
@@ -60,6 +64,7 @@ class GaussianKernelRegulariser:
 
     scale: float = 1.0
     floor: tuple[float, ...] | None = None
+    relative_floor: tuple[float, ...] | None = None
     joint_draw: bool = True
 
     def regularise(self, values: np.ndarray, S: np.ndarray,
@@ -67,12 +72,15 @@ class GaussianKernelRegulariser:
         """Jittered copies of ``values`` ``(n, d)`` with covariance ``(scale h_opt)^2 S``."""
         n, d = values.shape
         h = self.scale * bandwidth(n, d)
-        if self.floor is None:
+        if self.floor is None and self.relative_floor is None:
             return values + h * (rng.standard_normal((n, d)) @ lower_factor(S).T)
         # Kernel jitter plus independent floor jitter (variance extra^2 where the
         # kernel's own is below floor^2) is one Gaussian of covariance
         # h^2 S + diag(extra^2): drawn at once, with half the random numbers.
-        floor = np.asarray(self.floor, dtype=float)
+        floor = np.zeros(d) if self.floor is None else np.asarray(self.floor, dtype=float)
+        if self.relative_floor is not None:
+            floor = np.maximum(floor, np.asarray(self.relative_floor, dtype=float)
+                               * np.abs(values.mean(axis=0)))
         if not self.joint_draw:
             jitter = h * (rng.standard_normal((n, d)) @ lower_factor(S).T)
             extra = np.sqrt(np.maximum(floor ** 2 - (h * np.sqrt(np.maximum(np.diag(S), 0.0))) ** 2,

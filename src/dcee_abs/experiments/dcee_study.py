@@ -38,7 +38,7 @@ VARIANTS = {
                                             200.0, 800.0)},
     "M=20": {"M": 20},
     "cost=literal": {"cost": "literal"},
-    "roughening=off": {"roughening": None},
+    "roughening=off": {"roughening": None, "relative_roughening": None},
     "trigger=peak-force": {"trigger": "peak-force"},
     "retrogressive=off": {"retrogressive": False},
 }
