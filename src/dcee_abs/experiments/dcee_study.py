@@ -39,6 +39,9 @@ VARIANTS = {
     "M=20": {"M": 20},
     "cost=literal": {"cost": "literal"},
     "roughening=off": {"roughening": None, "relative_roughening": None},
+    "relative floor on D off": {"relative_roughening": None},
+    "filter of 0.1 (stiffest sub-steps, two-draw jitter)": {"substep_rule": "stiffest",
+                                                           "joint_jitter": False},
     "trigger=peak-force": {"trigger": "peak-force"},
     "retrogressive=off": {"retrogressive": False},
 }
