@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
@@ -49,6 +50,13 @@ INLINE = dict(cache=True, error_model="numpy", inline="always")
 #: Numpy ufuncs compiled from the scalar functions (the public array API).
 UFUNC = dict(cache=True)
 
+
+
+def as_floats(*args) -> list[np.ndarray]:
+    """Arguments as float arrays: a compiled ufunc then needs one signature only."""
+    return [np.asarray(a, dtype=float) for a in args]
+
+
 _PI_2 = 1.5707963267948966
 _PI_4 = 0.7853981633974483
 _TAN_PI_8 = 0.41421356237309503
@@ -63,7 +71,24 @@ _TWO_OVER_PI = 0.6366197723675814
 _G = (-0.33333333333333337, 0.19999999999996695, -0.14285714285014334, 0.11111111048946865,
       -0.09090906146204955, 0.07692224493801188, -0.06665178396969267, 0.05864989972559226,
       -0.05130145191825254, 0.04103106293357005, -0.023239102274234993, 0.003926551880255784)
-_G0, _G1, _G2, _G3, _G4, _G5, _G6, _G7, _G8, _G9, _G10, _G11 = _G
+_G_HORNER = _G[::-1]
+# sin r = r (1 - s/3! + ... - s^8/17!) and cos r = 1 - s/2! + ... + s^9/18!, s = r^2;
+# the polynomials in s without their leading term, highest power first.
+_SIN = (2.8114572543455206e-15, -7.647163731819816e-13, 1.6059043836821613e-10,
+        -2.505210838544172e-08, 2.7557319223985893e-06, -0.0001984126984126984,
+        0.008333333333333333, -0.16666666666666666)
+_COS = (-1.5619206968586225e-16, 4.779477332387385e-14, -1.1470745597729725e-11,
+        2.08767569878681e-09, -2.755731922398589e-07, 2.48015873015873e-05,
+        -0.001388888888888889, 0.041666666666666664, -0.5)
+
+
+@njit(**INLINE)
+def _horner(x, coefficients):
+    """Polynomial in ``x``, coefficients highest power first (unrolled by the compiler)."""
+    p = 0.0
+    for c in coefficients:
+        p = p * x + c
+    return p
 
 
 @njit(**INLINE)
@@ -78,19 +103,7 @@ def atan(x: float) -> float:
     z = num / den
     offset = _PI_2 if far else (_PI_4 if mid else 0.0)
     s = z * z
-    g = _G11
-    g = g * s + _G10
-    g = g * s + _G9
-    g = g * s + _G8
-    g = g * s + _G7
-    g = g * s + _G6
-    g = g * s + _G5
-    g = g * s + _G4
-    g = g * s + _G3
-    g = g * s + _G2
-    g = g * s + _G1
-    g = g * s + _G0
-    r = offset + (z + z * s * g)
+    r = offset + (z + z * s * _horner(s, _G_HORNER))
     return -r if x < 0.0 else r
 
 
@@ -100,27 +113,8 @@ def sincos(x: float) -> tuple[float, float]:
     q = math.floor(x * _TWO_OVER_PI + 0.5)
     r = (x - q * _PIO2_HI) - q * _PIO2_LO
     s = r * r
-    # sin r = r (1 - s/3! + s^2/5! - ... - s^8/17!)
-    ps = 2.8114572543455206e-15
-    ps = ps * s - 7.647163731819816e-13
-    ps = ps * s + 1.6059043836821613e-10
-    ps = ps * s - 2.505210838544172e-08
-    ps = ps * s + 2.7557319223985893e-06
-    ps = ps * s - 0.0001984126984126984
-    ps = ps * s + 0.008333333333333333
-    ps = ps * s - 0.16666666666666666
-    sn = r + r * s * ps
-    # cos r = 1 - s/2! + s^2/4! - ... + s^9/18!
-    pc = -1.5619206968586225e-16
-    pc = pc * s + 4.779477332387385e-14
-    pc = pc * s - 1.1470745597729725e-11
-    pc = pc * s + 2.08767569878681e-09
-    pc = pc * s - 2.755731922398589e-07
-    pc = pc * s + 2.48015873015873e-05
-    pc = pc * s - 0.001388888888888889
-    pc = pc * s + 0.041666666666666664
-    pc = pc * s - 0.5
-    cs = 1.0 + s * pc
+    sn = r + r * s * _horner(s, _SIN)
+    cs = 1.0 + s * _horner(s, _COS)
     k = int(q) & 3
     odd = (k & 1) == 1
     sin_x = cs if odd else sn
@@ -133,6 +127,11 @@ def sincos(x: float) -> tuple[float, float]:
 _LOG2E = 1.4426950408889634
 _LN2_HI = 0.6931471803691238       # ln 2 with 28 significant bits: k * _LN2_HI is exact
 _LN2_LO = 1.9082149292705877e-10
+# Taylor series of exp r to r^13, highest power first.
+_EXP = (1.6059043836821613e-10, 2.08767569878681e-09, 2.505210838544172e-08,
+        2.755731922398589e-07, 2.7557319223985893e-06, 2.48015873015873e-05,
+        0.0001984126984126984, 0.001388888888888889, 0.008333333333333333,
+        0.041666666666666664, 0.16666666666666666, 0.5, 1.0, 1.0)
 
 
 @intrinsic
@@ -149,21 +148,7 @@ def exp(x: float) -> float:
     xc = min(max(x, -708.0), 709.0)
     k = math.floor(xc * _LOG2E + 0.5)
     r = (xc - k * _LN2_HI) - k * _LN2_LO
-    p = 1.6059043836821613e-10
-    p = p * r + 2.08767569878681e-09
-    p = p * r + 2.505210838544172e-08
-    p = p * r + 2.755731922398589e-07
-    p = p * r + 2.7557319223985893e-06
-    p = p * r + 2.48015873015873e-05
-    p = p * r + 0.0001984126984126984
-    p = p * r + 0.001388888888888889
-    p = p * r + 0.008333333333333333
-    p = p * r + 0.041666666666666664
-    p = p * r + 0.16666666666666666
-    p = p * r + 0.5
-    p = p * r + 1.0
-    p = p * r + 1.0
-    y = p * _bits_to_float((int(k) + 1023) << 52)
+    y = _horner(r, _EXP) * _bits_to_float((int(k) + 1023) << 52)
     y = 0.0 if x < -708.0 else y
     y = math.inf if x > 709.7 else y
     return y if x == x else x

@@ -384,3 +384,32 @@ def test_relative_floor_scales_with_the_mean_and_the_larger_floor_applies():
     values[:, 5] = 0.3                                              # snow: absolute wins
     sd = (reg.regularise(values, S, np.random.default_rng(9)) - values).std(axis=0)
     assert sd[5] == pytest.approx(0.01, rel=0.02)
+
+
+def test_compiled_three_state_covariance_is_eq_22():
+    from dcee_abs.estimation.particles import weighted_mean_cov3
+    rng = np.random.default_rng(10)
+    v = rng.normal([20.0, 60.0, 68.0], [0.3, 2.0, 0.5], (500, 3))
+    w = rng.random(500)
+    mean, cov = weighted_mean_cov3(v, w)
+    assert np.allclose(mean, (w / w.sum()) @ v, rtol=1e-13)
+    assert np.allclose(cov, weighted_covariance(v, w), rtol=1e-11, atol=1e-14)
+
+
+def test_normalised_innovation_matches_the_plain_formula_and_skips_missing():
+    from dcee_abs.estimation.retrogressive import normalised_innovation
+    rng = np.random.default_rng(11)
+    v = rng.normal([20.0, 60.0, 68.0], [0.3, 2.0, 0.5], (400, 3))
+    w = rng.random(400)
+    w /= w.sum()
+    var = np.array([0.2, 0.5, 0.5])
+    y = np.array([20.4, 61.0, 67.5])
+    P = weighted_covariance(v, w) + np.diag(var)
+    nu = y - w @ v
+    assert normalised_innovation(v, w, y, var) == pytest.approx(nu @ np.linalg.solve(P, nu), rel=1e-10)
+    y2 = y.copy()
+    y2[1] = np.nan
+    ok = [0, 2]
+    q = nu[ok] @ np.linalg.solve(P[np.ix_(ok, ok)], nu[ok]) / 2 * 3
+    assert normalised_innovation(v, w, y2, var) == pytest.approx(q, rel=1e-10)
+    assert np.isnan(normalised_innovation(v, w, np.full(3, np.nan), var))

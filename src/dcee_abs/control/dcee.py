@@ -31,12 +31,11 @@ from typing import ClassVar
 import numpy as np
 from numba import njit
 
-from ..numerics import KERNEL, exp
-
 from ..estimation import (DoubleCornerModel, GaussianKernelRegulariser, RegularizedParticleFilter,
                           StratifiedResampler)
 from ..estimation.model import advance, columns, front_force_and_peak
 from ..estimation.particles import COL
+from ..numerics import KERNEL, exp
 from .base import ControlContext, Measurement
 
 #: Torque increments per control period [N m], the default action set (see docs/dcee.md).

@@ -7,9 +7,9 @@ none left is not used at all.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
+from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numba import njit
@@ -54,13 +54,9 @@ class GaussianLikelihood:
                                  self._inv_var, out)
         return out
 
-    @property
+    @cached_property
     def _inv_var(self) -> np.ndarray:
-        inv = self.__dict__.get("_inv_var_cache")
-        if inv is None:
-            inv = 1.0 / np.asarray(self.variance, dtype=float)
-            object.__setattr__(self, "_inv_var_cache", inv)
-        return inv
+        return 1.0 / np.asarray(self.variance, dtype=float)
 
 
 @njit(**KERNEL)

@@ -199,14 +199,24 @@ def axle_forces(U, wf, wr, B, C, D, E, c):
     return kf, kr, Fz_f, Fz_r, mu_f * Fz_f, mu_r * Fz_r, s_f * Fz_f * d_omega, s_r * Fz_r * d_omega
 
 
+@njit(**INLINE)
+def substep_count(U, B, C, D, p, substeps, max_substeps):
+    """Sub-steps one particle's wheel mode needs over a period: ``ceil(dt / tau)``
+    with ``tau = I_w max(U, U_floor) / (R^2 B C D F_z,max)`` (module doc), clipped
+    to ``[substeps, max_substeps]``."""
+    stiff = B * C * D / max(U, p[_UFLOOR])
+    Fz_max = p[_M] * p[_G] / 2.0     # a front tyre carrying all of its axle's share and more
+    tau = p[_IW] / (p[_R] * p[_R] * stiff * Fz_max)
+    need = math.ceil(p[_DT] / tau) if tau > 0.0 else 1.0
+    return int(min(max(substeps, need), max_substeps))
+
+
 @njit(**KERNEL)
 def _substeps(U, B, C, D, p, substeps, max_substeps):
-    stiff = 0.0
+    most = substeps
     for i in range(U.size):
-        stiff = max(stiff, B[i] * C[i] * D[i] / max(U[i], p[_UFLOOR]))
-    Fz_max = p[_M] * p[_G] / 2.0     # a front tyre carrying all of its axle's share and more
-    tau_min = p[_IW] / (p[_R] * p[_R] * stiff * Fz_max)
-    return int(min(max(substeps, math.ceil(p[_DT] / tau_min)), max_substeps))
+        most = max(most, substep_count(U[i], B[i], C[i], D[i], p, substeps, max_substeps))
+    return most
 
 
 @njit(**KERNEL)
@@ -263,20 +273,13 @@ def advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps, each_particle=T
     R, inv_m, I_w, dt = p[_R], 1.0 / p[_M], p[_IW], p[_DT]
     inv_Iw = 1.0 / I_w
     c = _constants(p)
-    Fz_max = p[_M] * p[_G] / 2.0     # a front tyre carrying all of its axle's share and more
     n_sub = np.empty(n, dtype=np.int64)
     hs = np.empty(n)
     count = np.zeros(max_substeps + 1, dtype=np.int64)
     for i in range(n):
-        stiff = B[i] * C[i] * D[i] / max(U[i], p[_UFLOOR])
-        tau = I_w / (R * R * stiff * Fz_max)
-        need = math.ceil(dt / tau) if tau > 0.0 else 1.0
-        n_sub[i] = int(min(max(substeps, need), max_substeps))
+        n_sub[i] = substep_count(U[i], B[i], C[i], D[i], p, substeps, max_substeps)
     if not each_particle:
-        most = 1
-        for i in range(n):
-            most = max(most, n_sub[i])
-        n_sub[:] = most
+        n_sub[:] = n_sub.max() if n > 0 else substeps
     for i in range(n):
         hs[i] = dt / n_sub[i]
         count[n_sub[i]] += 1

@@ -117,6 +117,38 @@ def weighted_covariance(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
 
 
 @njit(**KERNEL)
+def weighted_mean_cov3(states, weights):
+    """Weighted mean ``(3,)`` and covariance ``(3, 3)`` of eq. (22) for three columns.
+
+    The compiled form of :func:`weighted_covariance` for the vehicle states, with
+    the sums kept in registers (the innovation test calls it every step).
+    """
+    n = states.shape[0]
+    tot = s0 = s1 = s2 = 0.0
+    for i in range(n):
+        wi = weights[i]
+        tot += wi
+        s0 += wi * states[i, 0]
+        s1 += wi * states[i, 1]
+        s2 += wi * states[i, 2]
+    m0, m1, m2 = s0 / tot, s1 / tot, s2 / tot
+    c00 = c01 = c02 = c11 = c12 = c22 = 0.0
+    for i in range(n):
+        wi = weights[i]
+        d0, d1, d2 = states[i, 0] - m0, states[i, 1] - m1, states[i, 2] - m2
+        c00 += wi * d0 * d0
+        c01 += wi * d0 * d1
+        c02 += wi * d0 * d2
+        c11 += wi * d1 * d1
+        c12 += wi * d1 * d2
+        c22 += wi * d2 * d2
+    f = n / (n - 1.0) / tot
+    mean = np.array([m0, m1, m2])
+    cov = np.array([[c00, c01, c02], [c01, c11, c12], [c02, c12, c22]]) * f
+    return mean, cov
+
+
+@njit(**KERNEL)
 def reweight(log_w, loglik, w):
     """Add ``loglik`` to the log-weights, normalise them, and write the weights.
 

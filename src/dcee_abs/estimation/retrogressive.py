@@ -23,6 +23,7 @@ import numpy as np
 from numba import njit
 
 from ..numerics import KERNEL
+from .particles import weighted_mean_cov3
 
 
 @dataclass
@@ -133,29 +134,7 @@ def normalised_innovation(states, weights, y, variance):
     ``R = diag(variance)``, ``nu = y - E[x_pred]``; NaN when no entry is finite.
     Solved with a hand-written Cholesky factorisation (at most 3 x 3).
     """
-    n = states.shape[0]
-    # Weighted mean and covariance of the three states, accumulated in registers.
-    tot = s0 = s1 = s2 = 0.0
-    for i in range(n):
-        wi = weights[i]
-        tot += wi
-        s0 += wi * states[i, 0]
-        s1 += wi * states[i, 1]
-        s2 += wi * states[i, 2]
-    m0, m1, m2 = s0 / tot, s1 / tot, s2 / tot
-    c00 = c01 = c02 = c11 = c12 = c22 = 0.0
-    for i in range(n):
-        wi = weights[i]
-        d0, d1, d2 = states[i, 0] - m0, states[i, 1] - m1, states[i, 2] - m2
-        c00 += wi * d0 * d0
-        c01 += wi * d0 * d1
-        c02 += wi * d0 * d2
-        c11 += wi * d1 * d1
-        c12 += wi * d1 * d2
-        c22 += wi * d2 * d2
-    f = n / (n - 1.0) / tot
-    full = np.array([[c00, c01, c02], [c01, c11, c12], [c02, c12, c22]]) * f
-    mean = (m0, m1, m2)
+    mean, full = weighted_mean_cov3(states, weights)
     idx = np.empty(3, dtype=np.int64)
     k = 0
     for j in range(3):

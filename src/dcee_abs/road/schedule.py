@@ -1,7 +1,10 @@
 """Road schedules: which surface each axle is on, in time or in distance.
 
 A road has one verb, :meth:`surfaces_at`, that returns the surface under the
-front and the rear axle.  Road coordinates are metres travelled from the front
+front and the rear axle.  The three roads here also describe themselves as
+numbers (``table()``) so that the compiled plant can look the surface up at
+every integration stage without calling back into Python; a road of your own
+needs only :meth:`surfaces_at`.  Road coordinates are metres travelled from the front
 axle's starting point, so at the start the front axle is at 0 and the rear at
 ``-L``; with a change in distance the front axle meets the new surface first and
 the rear one a wheelbase later.
@@ -11,6 +14,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Protocol
+
+import numpy as np
 
 from ..errors import InputError
 from .surfaces import Surface
@@ -29,6 +34,14 @@ class Road(Protocol):
         ...
 
 
+def _coefficients(surface: Surface) -> np.ndarray:
+    return np.array(surface.coefficients, dtype=float)
+
+
+#: Kinds of :meth:`table`: one surface, a switch in time, a switch in road position.
+UNIFORM, TIME_SWITCH, DISTANCE_SWITCH = 0, 1, 2
+
+
 @dataclass(frozen=True)
 class UniformRoad:
     """One surface everywhere, all the time.
@@ -45,6 +58,13 @@ class UniformRoad:
 
     def surface_sequence(self):
         return (self.surface,)
+
+    def table(self):
+        """The road as numbers for the compiled plant: ``(kind, threshold, before, after)``
+        (``B, C, D, E`` arrays).  A road without ``table`` is read through
+        :meth:`surfaces_at` at every integration stage instead."""
+        c = _coefficients(self.surface)
+        return UNIFORM, 0.0, c, c
 
     @property
     def name(self) -> str:
@@ -72,6 +92,11 @@ class TimeSwitchRoad:
 
     def surface_sequence(self):
         return (self.before, self.after)
+
+    def table(self):
+        """See :meth:`UniformRoad.table`; the threshold is the switch time [s]."""
+        return (TIME_SWITCH, float(self.t_switch), _coefficients(self.before),
+                _coefficients(self.after))
 
     @property
     def name(self) -> str:
@@ -103,6 +128,11 @@ class DistanceSwitchRoad:
     def surface_sequence(self):
         return (self.before, self.after)
 
+    def table(self):
+        """See :meth:`UniformRoad.table`; the threshold is the road position [m]."""
+        return (DISTANCE_SWITCH, float(self.x_switch), _coefficients(self.before),
+                _coefficients(self.after))
+
     @property
     def name(self) -> str:
         return f"{self.before.name}->{self.after.name}@{self.x_switch:g}m"
@@ -119,22 +149,3 @@ def as_road(road) -> Road:
         return road
     raise InputError(f"not a road or surface: {road!r}")
 
-
-def road_table(road) -> tuple | None:
-    """The road as numbers for the compiled plant, or None for a road it cannot read.
-
-    Returns ``(kind, threshold, before, after)``: ``kind`` 0 (one surface), 1
-    (switch at time ``threshold`` [s]) or 2 (switch at road position
-    ``threshold`` [m]); ``before`` and ``after`` the ``B, C, D, E`` arrays.
-    Any other road is still simulated, with its surfaces looked up in Python.
-    """
-    import numpy as np
-    if type(road) is UniformRoad:
-        c = np.array(road.surface.coefficients, dtype=float)
-        return 0, 0.0, c, c
-    if type(road) in (TimeSwitchRoad, DistanceSwitchRoad):
-        kind = 1 if type(road) is TimeSwitchRoad else 2
-        threshold = road.t_switch if kind == 1 else road.x_switch
-        return (kind, float(threshold), np.array(road.before.coefficients, dtype=float),
-                np.array(road.after.coefficients, dtype=float))
-    return None

@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit, vectorize
 from numpy.typing import ArrayLike
 
-from ..numerics import INLINE, UFUNC, atan, sincos
+from ..numerics import INLINE, UFUNC, as_floats, atan, sincos
 
 #: Speed below which the slip denominator is held constant [m/s].
 U_FLOOR = 0.5
@@ -43,7 +43,7 @@ def magic_formula(kappa: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike,
     numpy.ndarray
         Friction coefficient ``mu`` [-], same sign as ``kappa``.
     """
-    return _magic_formula_ufunc(*_floats(kappa, B, C, D, E))
+    return _magic_formula_ufunc(*as_floats(kappa, B, C, D, E))
 
 
 def slip_ratio(omega: ArrayLike, U: ArrayLike, R: float,
@@ -69,7 +69,7 @@ def slip_ratio(omega: ArrayLike, U: ArrayLike, R: float,
     numpy.ndarray
         Slip ratio [-], negative under braking.
     """
-    return _slip_ratio_ufunc(*_floats(omega, U, R, u_floor))
+    return _slip_ratio_ufunc(*as_floats(omega, U, R, u_floor))
 
 
 @njit(**INLINE)
@@ -95,11 +95,6 @@ def _slip_ratio_ufunc(omega, U, R, u_floor):
     return slip(omega, U, R, u_floor)
 
 
-def _floats(*args):
-    """Arguments as float arrays: the compiled ufuncs then need one signature only."""
-    return [np.asarray(a, dtype=float) for a in args]
-
-
 def braking_slip(kappa: ArrayLike) -> np.ndarray:
     """Positive braking slip ``lam = -kappa`` of the ABS literature [-]."""
     return -np.asarray(kappa, dtype=float)
@@ -116,7 +111,7 @@ def magic_formula_slope(kappa: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLi
     Used by the estimator's semi-implicit wheel update; same broadcasting as
     :func:`magic_formula`.
     """
-    return _magic_formula_slope_ufunc(*_floats(kappa, B, C, D, E))
+    return _magic_formula_slope_ufunc(*as_floats(kappa, B, C, D, E))
 
 
 @njit(**INLINE)

@@ -11,8 +11,7 @@ from __future__ import annotations
 
 from numba import njit, vectorize
 
-from ..numerics import INLINE, UFUNC
-from ..road.tyre import _floats
+from ..numerics import INLINE, UFUNC, as_floats
 
 #: Brake torque regularisation width near zero wheel speed [rad/s].
 OMEGA_EPS = 1.0
@@ -33,12 +32,12 @@ def brake_torque(u, omega):
     ndarray
         The torque magnitude; the wheel sees ``T = -brake_torque(u, omega)``.
     """
-    return _brake_torque_ufunc(*_floats(u, omega))
+    return _brake_torque_ufunc(*as_floats(u, omega))
 
 
 def brake_torque_slope(u, omega):
     """d(brake_torque)/d(omega) [N m s/rad]: ``u / omega_eps`` inside the band, else 0."""
-    return _brake_torque_slope_ufunc(*_floats(u, omega))
+    return _brake_torque_slope_ufunc(*as_floats(u, omega))
 
 
 @njit(**INLINE)

@@ -52,7 +52,7 @@ from numba import njit
 
 from ..numerics import STRICT
 
-from ..road.schedule import Road, road_table
+from ..road.schedule import DISTANCE_SWITCH, TIME_SWITCH, UNIFORM, Road
 from ..road.tyre import U_FLOOR, magic_formula_and_slope, slip
 from .brake import brake
 from .params import VehicleParams
@@ -152,7 +152,12 @@ class SevenDofPlant:
         self._M_inv = np.linalg.inv(M)
         self._surface_cache: dict = {}
         self._p = _pack(v, self._M_inv, self._x, self._N0, self._k, self._c, u_floor)
-        self._table = road_table(road)
+        table = getattr(road, "table", None)
+        self._table = table() if callable(table) else None
+        if self._table is not None and self._table[0] not in (UNIFORM, TIME_SWITCH,
+                                                               DISTANCE_SWITCH):
+            raise ValueError(f"road table kind {self._table[0]!r} is not one of "
+                             f"{UNIFORM}, {TIME_SWITCH}, {DISTANCE_SWITCH}")
 
     # ------------------------------------------------------------------ state
     def initial_state(self, v0: float) -> np.ndarray:
@@ -333,10 +338,10 @@ def _derivative(s, u, coeffs, p, ds, aux):
 
 @njit(**STRICT)
 def _stage_coeffs(coeffs, t, X, phi, p, kind, threshold, before, after):
-    """Surface under each wheel at a stage, from a road table (see ``road_table``)."""
-    if kind == 0:
+    """Surface under each wheel at a stage, from a road's ``table()``."""
+    if kind == UNIFORM:
         front = rear = False
-    elif kind == 1:
+    elif kind == TIME_SWITCH:
         front = rear = t >= threshold
     else:
         a, b = p[_CX], p[_CX + 2]
