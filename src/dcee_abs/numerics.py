@@ -29,7 +29,10 @@ Tests compare all three with numpy over wide ranges (``tests/unit/test_numerics.
 
 from __future__ import annotations
 
+import hashlib
 import math
+import os
+from pathlib import Path
 
 import numpy as np
 from llvmlite import ir
@@ -41,6 +44,10 @@ from numba.extending import intrinsic
 #: vectorisation) and fused multiply-add allowed (one rounding instead of two;
 #: nothing else of "fast math": NaN, inf and the order of operations are kept).
 KERNEL = dict(cache=True, error_model="numpy", fastmath={"contract"})
+#: Kernels whose loops are long sums (covariances): as KERNEL, and the sums
+#: may be reordered ("reassoc"), so that the compiler splits them into vector
+#: lanes; the result changes only by rounding.
+SUMS = dict(cache=True, error_model="numpy", fastmath={"contract", "reassoc"})
 #: The truth model's options: plain IEEE arithmetic, every product rounded, so
 #: that exact equilibria stay exact (``omega = U / R`` gives zero slip).
 STRICT = dict(cache=True, error_model="numpy")
@@ -50,6 +57,46 @@ INLINE = dict(cache=True, error_model="numpy", inline="always")
 #: Numpy ufuncs compiled from the scalar functions (the public array API).
 UFUNC = dict(cache=True)
 
+
+
+def refresh_kernel_cache(package_dir: str | os.PathLike) -> bool:
+    """Drop the package's cached kernels when any of its sources has changed.
+
+    numba checks a cached kernel only against the file it is defined in, not
+    against the files of the functions it inlines (a kernel of the filter model
+    compiled with an older Magic Formula from ``road/tyre.py`` would be loaded
+    as it was).  Here a digest of every ``.py`` file of the package is kept
+    beside the caches (``__pycache__/kernels.stamp``); when it differs, the
+    cached kernels (``*.nbi``, ``*.nbc``) are deleted, so that each is compiled
+    again on first use.  Only the package's own ``__pycache__`` folders are
+    managed, which is where numba caches a source tree that is edited in
+    place (an installed copy is rewritten whole on upgrade, which numba does
+    notice).  Returns whether the caches were dropped.
+    """
+    root = Path(package_dir)
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode())
+        digest.update(path.read_bytes())
+    stamp = root / "__pycache__" / "kernels.stamp"
+    try:
+        if stamp.read_text() == digest.hexdigest():
+            return False
+    except OSError:
+        pass
+    for cached in (*root.rglob("__pycache__/*.nbi"), *root.rglob("__pycache__/*.nbc")):
+        cached.unlink(missing_ok=True)
+    try:
+        stamp.parent.mkdir(exist_ok=True)
+        tmp = stamp.with_name(f"kernels.stamp.{os.getpid()}")
+        tmp.write_text(digest.hexdigest())
+        os.replace(tmp, stamp)
+    except OSError:                 # a read-only install: numba keeps its caches elsewhere
+        pass
+    return True
+
+
+refresh_kernel_cache(Path(__file__).parent)
 
 
 def as_floats(*args) -> list[np.ndarray]:

@@ -104,6 +104,19 @@ def test_floor_raises_small_jitter_and_keeps_the_kernel_covariance():
     assert np.allclose(np.sqrt(np.diag(emp)), np.maximum(floor, sd), rtol=0.02)
 
 
+def test_lower_factor_is_lapacks_cholesky_factor():
+    S = _badly_scaled_covariance()
+    D = lower_factor(S)
+    ref = np.linalg.cholesky(S)
+    assert np.all(np.triu(D, 1) == 0.0)
+    assert np.allclose(D, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+    assert np.allclose(D @ D.T, S, rtol=1e-12, atol=1e-15)
+    # Not positive definite: the ridge fallback, still a lower factor of about S.
+    bad = np.array([[1.0, 1.0], [1.0, 1.0]])
+    F = lower_factor(bad)
+    assert np.all(np.isfinite(F)) and np.allclose(F @ F.T, bad, atol=1e-5)
+
+
 def test_lower_factor_survives_a_collapsed_component():
     S = np.diag([1.0, 0.0, 4.0])
     D = lower_factor(S)
@@ -333,15 +346,77 @@ def test_substep_rules_agree_on_the_stiffest_particle_and_converge():
     stiff = [1.0, 0.8 / VEH.R, 1.0 / VEH.R, 20.0, 1.6, 1.5, 0.5]        # needs many sub-steps
     soft = [1.0, 0.9 / VEH.R, 1.0 / VEH.R, 5.0, 1.3, 0.4, 0.5]          # needs few
     chi = np.array([stiff, soft])
-    each = DoubleCornerModel(VEH).predict(chi, 500.0)
-    same = DoubleCornerModel(VEH, substep_rule="stiffest").predict(chi, 500.0)
     ref = DoubleCornerModel(VEH, substeps=400, max_substeps=400).predict(chi, 500.0)
-    assert np.array_equal(each[0], same[0])
-    assert not np.array_equal(each[1], same[1])
-    for x in (each, same):
-        assert np.all(np.abs(x[:, 1] - ref[:, 1]) * VEH.R < 0.03)     # m/s of wheel speed
+    for ratio in (1.0, 2.0):
+        each = DoubleCornerModel(VEH, step_ratio=ratio).predict(chi, 500.0)
+        same = DoubleCornerModel(VEH, substep_rule="stiffest", step_ratio=ratio).predict(chi, 500.0)
+        assert np.array_equal(each[0], same[0])
+        assert not np.array_equal(each[1], same[1])
+        for x in (each, same):
+            assert np.all(np.abs(x[:, 1] - ref[:, 1]) * VEH.R < 0.03)     # m/s of wheel speed
     with pytest.raises(ValueError, match="substep_rule"):
         DoubleCornerModel(VEH, substep_rule="adaptive")
+
+
+def test_step_ratio_scales_the_substep_count():
+    """``ceil(dt / (r tau))`` with ``tau = I_w max(U, U_floor) / (R^2 B C D m g / 2)``."""
+    U = np.array([20.0, 5.0, 1.0, 0.6, 0.2])
+    B, C, D = np.full(5, 12.0), np.full(5, 1.5), np.full(5, 1.1)
+    tau = VEH.I_w * np.maximum(U, 0.5) / (VEH.R ** 2 * B * C * D * VEH.m * VEH.g / 2)
+    for ratio in (1.0, 2.0, 3.5):
+        model = DoubleCornerModel(VEH, step_ratio=ratio)
+        want = np.clip(np.ceil(1e-3 / (ratio * tau)), 1, model.max_substeps)
+        assert np.array_equal(model.substep_counts(U, B, C, D), want)
+        assert model.substeps_for(U, B, C, D) == want.max()
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="step_ratio"):
+            DoubleCornerModel(VEH, step_ratio=bad)
+
+
+def test_compiled_helpers_match_their_numpy_formulas():
+    from dcee_abs.estimation.particles import take_rows, weighted_mean
+    from dcee_abs.estimation.prior import physical
+    from dcee_abs.estimation.regularisation import add_correlated_normals
+    rng = np.random.default_rng(11)
+    x = rng.normal(size=(300, 7)) * [20, 60, 60, 10, 1.5, 1, 3]
+    w = rng.random(300)
+    w /= w.sum()
+    assert np.allclose(weighted_mean(x, w), w @ x, rtol=1e-13, atol=1e-12)
+    idx = rng.integers(0, 300, 500)
+    assert np.array_equal(take_rows(x, idx), x[idx])
+    with pytest.raises(IndexError):
+        take_rows(x, np.array([300]))
+    L = lower_factor(_badly_scaled_covariance())
+    got = add_correlated_normals(x, L, np.random.default_rng(4))
+    want = x + np.random.default_rng(4).standard_normal(x.shape) @ L.T   # the same normals
+    assert np.allclose(got, want, rtol=1e-13, atol=1e-12)
+    x[:5, 3:6] = [[1, 1, 1], [-1, 1, 1], [1, 0, 1], [1, 2.5, 1], [1, 1, -0.1]]
+    assert physical(x)[:5].tolist() == [True, False, False, False, False]
+
+
+def test_stratified_points_are_numpys_formula():
+    """The compiled draw uses the generator as ``(arange(m) + rng.random(m)) / m`` does."""
+    from dcee_abs.estimation.resampling import StratifiedResampler, _search
+    w = np.random.default_rng(2).dirichlet(np.ones(50))
+    got = StratifiedResampler().resample(w, np.random.default_rng(9), 80)
+    rng = np.random.default_rng(9)
+    assert np.array_equal(got, _search(w, (np.arange(80) + rng.random(80)) / 80))
+
+
+def test_mh_move_uses_the_given_current_target_and_rejects_disallowed():
+    x = np.zeros((4, 7))
+    prop = np.ones((4, 7))
+    move = MetropolisHastingsMove()
+    # Current target -inf: every allowed proposal is accepted; the mask rejects one.
+    out, acc = move.move(x, prop, lambda v: np.zeros(len(v)), np.random.default_rng(0),
+                         log_target_current=np.full(4, -np.inf),
+                         allowed=lambda v: np.array([True, True, False, True]))
+    assert acc.tolist() == [True, True, False, True]
+    assert np.array_equal(out[2], x[2]) and np.array_equal(out[0], prop[0])
+    # Proposals impossible: none accepted.
+    out, acc = move.move(x, prop, lambda v: np.full(len(v), -np.inf), np.random.default_rng(0),
+                         log_target_current=np.zeros(4))
+    assert not acc.any() and np.array_equal(out, x)
 
 
 def test_two_draw_floor_jitter_is_the_previous_formula():
@@ -351,7 +426,7 @@ def test_two_draw_floor_jitter_is_the_previous_formula():
         np.zeros((n, 7)), S, np.random.default_rng(7))
     rng = np.random.default_rng(7)
     h = bandwidth(n, 7)
-    jitter = h * (rng.standard_normal((n, 7)) @ np.linalg.cholesky(S).T)
+    jitter = h * (rng.standard_normal((n, 7)) @ lower_factor(S).T)
     extra = np.sqrt(np.maximum(np.asarray(floor) ** 2 - (h * np.sqrt(np.diag(S))) ** 2, 0.0))
     jitter += rng.standard_normal((n, 7)) * extra
     assert np.array_equal(got, jitter)

@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 from numba import njit
 
-from dcee_abs.numerics import KERNEL, atan, exp, sincos
+from dcee_abs.numerics import KERNEL, atan, exp, refresh_kernel_cache, sincos
 
 
-@njit(**KERNEL)
+# Not cached: a cached copy would not notice a change in dcee_abs.numerics.
+@njit(**dict(KERNEL, cache=False))
 def _map(x, out):
     for i in range(x.size):
         s, c = sincos(x[i])
@@ -64,3 +65,21 @@ def test_exp_limits():
     e = evaluate(np.array([0.0, -np.inf, -1000.0, 710.0, np.inf, np.nan, 1.0]))[3]
     assert e[0] == 1.0 and e[1] == 0.0 and e[2] == 0.0 and e[3] == np.inf and e[4] == np.inf
     assert np.isnan(e[5]) and e[6] == pytest.approx(np.e, rel=2e-16)
+
+
+def test_kernel_caches_are_dropped_when_any_source_changes(tmp_path):
+    pkg = tmp_path / "pkg"
+    (pkg / "sub" / "__pycache__").mkdir(parents=True)
+    (pkg / "a.py").write_text("x = 1\n")
+    (pkg / "sub" / "b.py").write_text("y = 2\n")
+    kernel = pkg / "sub" / "__pycache__" / "b.f-3.py311.nbi"
+    kernel.write_bytes(b"index")
+    assert refresh_kernel_cache(pkg)                 # no stamp yet: start clean
+    assert not kernel.exists()
+    kernel.write_bytes(b"index")
+    assert not refresh_kernel_cache(pkg)             # nothing changed: caches kept
+    assert kernel.exists()
+    (pkg / "a.py").write_text("x = 3\n")            # another file than the kernel's
+    assert refresh_kernel_cache(pkg)
+    assert not kernel.exists()
+    assert (pkg / "sub" / "b.py").exists() and (pkg / "a.py").read_text() == "x = 3\n"

@@ -90,9 +90,13 @@ class DCEEController:
         :class:`~dcee_abs.estimation.DoubleCornerModel`).
     joint_jitter : bool
         The regulariser's one-draw jitter (see
-        :class:`~dcee_abs.estimation.GaussianKernelRegulariser`).  With
-        ``substep_rule="stiffest", joint_jitter=False`` the filter runs the
-        algorithm of version 0.1 (see ``docs/performance.md``).
+        :class:`~dcee_abs.estimation.GaussianKernelRegulariser`).
+    step_ratio : float
+        The filter model's longest sub-step in units of the wheel time constant
+        (see :class:`~dcee_abs.estimation.DoubleCornerModel`; 2 by default, 1 in
+        version 0.2).  With ``substep_rule="stiffest", joint_jitter=False,
+        step_ratio=1`` the filter runs the algorithm of version 0.1 (see
+        ``docs/performance.md``).
     """
 
     name: ClassVar[str] = "dcee"
@@ -105,7 +109,7 @@ class DCEEController:
                  trigger: str = "innovation", roughening=DEFAULT_ROUGHENING,
                  gap_reset: tuple[float, float] | None = DEFAULT_GAP_RESET,
                  substep_rule: str = "particle", joint_jitter: bool = True,
-                 relative_roughening=DEFAULT_RELATIVE_ROUGHENING) -> None:
+                 relative_roughening=DEFAULT_RELATIVE_ROUGHENING, step_ratio: float = 2.0) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
             raise ValueError(f"actions {actions!r} must be two or more finite increments")
@@ -129,6 +133,9 @@ class DCEEController:
         if substep_rule not in ("particle", "stiffest"):
             raise ValueError(f"substep_rule {substep_rule!r} must be 'particle' or 'stiffest'")
         self.substep_rule = substep_rule
+        if not (step_ratio > 0 and np.isfinite(step_ratio)):
+            raise ValueError(f"step_ratio={step_ratio!r} must be a positive number")
+        self.step_ratio = float(step_ratio)
         self.joint_jitter = bool(joint_jitter)
         self.relative_roughening = relative_roughening
         self.filter: RegularizedParticleFilter | None = None
@@ -141,7 +148,8 @@ class DCEEController:
                 f"N m, M={self.M}, sigma_f={self.sigma_f:g} N, cost={self.cost}, "
                 f"roughening={self.roughening}, relative={self.relative_roughening}, retrogressive="
                 f"{self.trigger if self.retrogressive else 'off'}, gap_reset={self.gap_reset}, "
-                f"substep_rule={self.substep_rule}, joint_jitter={self.joint_jitter}")
+                f"substep_rule={self.substep_rule}, joint_jitter={self.joint_jitter}, "
+                f"step_ratio={self.step_ratio:g}")
 
     @property
     def diagnostics(self):
@@ -165,7 +173,8 @@ class DCEEController:
         self._rng = context.rng
         self.filter = RegularizedParticleFilter(
             context.vehicle, self.particles, dt=context.dt,
-            model=DoubleCornerModel(context.vehicle, dt=context.dt, substep_rule=self.substep_rule),
+            model=DoubleCornerModel(context.vehicle, dt=context.dt, substep_rule=self.substep_rule,
+                                    step_ratio=self.step_ratio),
             trigger=self.trigger if self.retrogressive else None,
             regulariser=GaussianKernelRegulariser(floor=self.roughening,
                                                   relative_floor=self.relative_roughening,

@@ -13,6 +13,9 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+from numba import njit
+
+from ..numerics import KERNEL
 
 
 @dataclass(frozen=True)
@@ -42,10 +45,26 @@ class MetropolisHastingsMove:
         (ndarray (n, d), ndarray (n,) of bool)
             The moved particles and which proposals were accepted.
         """
+        values = np.ascontiguousarray(values, dtype=float)
+        proposals = np.ascontiguousarray(proposals, dtype=float)
         cur = log_target(values) if log_target_current is None else log_target_current
         new = log_target(proposals)
-        accept = np.log(rng.random(len(values))) < new - cur
-        if allowed is not None:
-            accept &= allowed(proposals)
-        out = np.where(accept[:, None], proposals, values)
-        return np.ascontiguousarray(out), accept
+        log_u = np.log(rng.random(len(values)))
+        ok = (np.ones(len(values), dtype=np.bool_) if allowed is None
+              else np.ascontiguousarray(allowed(proposals), dtype=np.bool_))
+        out, accept = np.empty_like(values), np.empty(len(values), dtype=np.bool_)
+        _accept(values, proposals, np.ascontiguousarray(cur, dtype=float),
+                np.ascontiguousarray(new, dtype=float), log_u, ok, out, accept)
+        return out, accept
+
+
+@njit(**KERNEL)
+def _accept(values, proposals, cur, new, log_u, ok, out, accept):
+    # Accept when log(u) < log pi(chi*) - log pi(chi) and chi* is allowed.
+    n, d = values.shape
+    for i in range(n):
+        a = ok[i] and log_u[i] < new[i] - cur[i]
+        accept[i] = a
+        src = proposals if a else values
+        for j in range(d):
+            out[i, j] = src[i, j]

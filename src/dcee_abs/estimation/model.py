@@ -24,11 +24,11 @@ implicit in the wheel spins (the tyre force linearised in omega with the
 analytic Magic Formula slope; stable for any step where the slope is
 positive) and explicit in U.  Past the friction peak the linearisation
 overshoots, so each particle takes the sub-steps its own wheel mode needs:
-enough for ``h <= tau_i`` (at least ``substeps``, at most ``max_substeps``).
-(Before version 0.2 every particle took the count of the stiffest one; the
-per-particle rule keeps the one-period error of the wheel speed below 0.03 m/s,
-a seventh of the sensor's standard deviation, see ``docs/performance.md``, and
-costs the sum rather than the maximum of the counts.)
+enough for ``h <= r tau_i`` with ``r = step_ratio`` (2 by default; at least
+``substeps``, at most ``max_substeps``).  (Before version 0.2 every particle
+took the count of the stiffest one, and before 0.3 the step was ``h <= tau_i``;
+``docs/performance.md`` has the one-period error of the wheel speed under each
+rule, measured on the filter's own particle clouds.)
 """
 
 from __future__ import annotations
@@ -92,6 +92,10 @@ class DoubleCornerModel:
         Each particle takes the sub-steps its own wheel mode needs (default), or
         every particle takes the stiffest one's count (version 0.1; slower, see
         ``docs/performance.md``).
+    step_ratio : float
+        Longest sub-step in units of the particle's wheel time constant ``tau``
+        (module doc): 2 by default, 1 up to version 0.2 (twice the sub-steps at
+        low speed; ``docs/performance.md`` has the one-period errors of both).
     """
 
     vehicle: VehicleParams
@@ -100,27 +104,38 @@ class DoubleCornerModel:
     max_substeps: int = 40
     u_floor: float = U_FLOOR
     substep_rule: str = "particle"
+    step_ratio: float = 2.0
 
     def __post_init__(self):
         if self.substeps < 1:
             raise ValueError(f"substeps={self.substeps!r} must be >= 1")
+        if not (self.step_ratio > 0 and math.isfinite(self.step_ratio)):
+            raise ValueError(f"step_ratio={self.step_ratio!r} must be a positive number")
         if self.substep_rule not in ("particle", "stiffest"):
             raise ValueError(f"substep_rule {self.substep_rule!r} must be 'particle' or 'stiffest'")
         v = self.vehicle
         object.__setattr__(self, "_p", np.array(
-            [v.m, v.g, v.R, v.I_w, v.a, -v.b, v.L, v.h, self.u_floor, self.dt], dtype=float))
+            [v.m, v.g, v.R, v.I_w, v.a, -v.b, v.L, v.h, self.u_floor, self.dt, self.step_ratio],
+            dtype=float))
 
     @property
     def each_particle(self) -> bool:
         """Whether each particle takes its own sub-step count."""
         return self.substep_rule == "particle"
 
+    def substep_counts(self, U, B, C, D) -> np.ndarray:
+        """Sub-steps each particle takes over one period under the per-particle rule
+        (module doc); arguments ``(n,)``, result ``(n,)`` integers."""
+        cols = [np.ascontiguousarray(x, dtype=float).reshape(-1) for x in (U, B, C, D)]
+        out = np.empty(cols[0].size, dtype=np.int64)
+        _substep_counts(*cols, self._p, self.substeps, self.max_substeps, out)
+        return out
+
     def substeps_for(self, U, B, C, D) -> int:
         """Sub-steps that resolve the stiffest particle's wheel mode (see module doc);
         the most any particle takes."""
-        return _substeps(np.ascontiguousarray(U, dtype=float), np.ascontiguousarray(B, dtype=float),
-                         np.ascontiguousarray(C, dtype=float), np.ascontiguousarray(D, dtype=float),
-                         self._p, self.substeps, self.max_substeps)
+        counts = self.substep_counts(U, B, C, D)
+        return int(max(counts.max(initial=0), self.substeps))
 
     def forces(self, U, omega_f, omega_r, B, C, D, E) -> AxleForces:
         """Tyre forces and loads of each particle (all arguments ``(n,)``)."""
@@ -171,8 +186,8 @@ class DoubleCornerModel:
 
 
 # ---------------------------------------------------------------- kernels
-# Packed constants: m, g, R, I_w, a, |b|, L, h, u_floor, dt.
-_M, _G, _R, _IW, _A, _BABS, _L, _H, _UFLOOR, _DT = range(10)
+# Packed constants: m, g, R, I_w, a, |b|, L, h, u_floor, dt, step_ratio.
+_M, _G, _R, _IW, _A, _BABS, _L, _H, _UFLOOR, _DT, _RATIO = range(11)
 
 
 @njit(**INLINE)
@@ -201,22 +216,20 @@ def axle_forces(U, wf, wr, B, C, D, E, c):
 
 @njit(**INLINE)
 def substep_count(U, B, C, D, p, substeps, max_substeps):
-    """Sub-steps one particle's wheel mode needs over a period: ``ceil(dt / tau)``
-    with ``tau = I_w max(U, U_floor) / (R^2 B C D F_z,max)`` (module doc), clipped
-    to ``[substeps, max_substeps]``."""
+    """Sub-steps one particle's wheel mode needs over a period: ``ceil(dt / (r tau))``
+    with ``tau = I_w max(U, U_floor) / (R^2 B C D F_z,max)`` (module doc) and ``r``
+    the model's ``step_ratio``, clipped to ``[substeps, max_substeps]``."""
     stiff = B * C * D / max(U, p[_UFLOOR])
     Fz_max = p[_M] * p[_G] / 2.0     # a front tyre carrying all of its axle's share and more
     tau = p[_IW] / (p[_R] * p[_R] * stiff * Fz_max)
-    need = math.ceil(p[_DT] / tau) if tau > 0.0 else 1.0
+    need = math.ceil(p[_DT] / (p[_RATIO] * tau)) if tau > 0.0 else 1.0
     return int(min(max(substeps, need), max_substeps))
 
 
 @njit(**KERNEL)
-def _substeps(U, B, C, D, p, substeps, max_substeps):
-    most = substeps
+def _substep_counts(U, B, C, D, p, substeps, max_substeps, out):
     for i in range(U.size):
-        most = max(most, substep_count(U[i], B[i], C[i], D[i], p, substeps, max_substeps))
-    return most
+        out[i] = substep_count(U[i], B[i], C[i], D[i], p, substeps, max_substeps)
 
 
 @njit(**KERNEL)
@@ -255,17 +268,39 @@ def _substep(U, wf, wr, B, C, D, E, u, h, k, R, inv_m, c):
     return U, wf, wr
 
 
+@njit(**INLINE)
+def _sweep(U, wf, wr, B, C, D, E, u, hs, active, R, inv_Iw, inv_m, c):
+    """One sub-step of particles ``0 .. active - 1`` (step ``hs[i]`` each).
+
+    The loop runs over the two halves side by side: one sub-step is a long chain
+    of dependent operations, and two independent chains per iteration keep the
+    vector units busier (about 13 % faster here).
+    """
+    half = active // 2
+    for j in range(half):
+        k = j + half
+        a0, a1, a2 = _substep(U[j], wf[j], wr[j], B[j], C[j], D[j], E[j], u[j],
+                              hs[j], hs[j] * inv_Iw, R, inv_m, c)
+        b0, b1, b2 = _substep(U[k], wf[k], wr[k], B[k], C[k], D[k], E[k], u[k],
+                              hs[k], hs[k] * inv_Iw, R, inv_m, c)
+        U[j], wf[j], wr[j] = a0, a1, a2
+        U[k], wf[k], wr[k] = b0, b1, b2
+    for j in range(2 * half, active):
+        U[j], wf[j], wr[j] = _substep(U[j], wf[j], wr[j], B[j], C[j], D[j], E[j], u[j],
+                                      hs[j], hs[j] * inv_Iw, R, inv_m, c)
+
+
 @njit(**KERNEL)
 def advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps, each_particle=True):
     """One control period of eq. (10) for every particle, in place on the state columns.
 
     ``u`` (n,) or (1,): brake torque per front wheel of each particle, or one
-    for all [N m].  Each
-    particle takes the sub-steps its own wheel mode needs (``h <= tau_i``, see
-    the module doc).  The first sub-step is one vectorised loop over all
-    particles; the particles that need more are then gathered, most sub-steps
-    first, so that each further sub-step is a contiguous loop over those still
-    moving.  ``each_particle=False``: every particle takes the largest count.
+    for all [N m].  Each particle takes the sub-steps its own wheel mode needs
+    (``h <= step_ratio tau_i``, see the module doc).  The first sub-step is one
+    vectorised loop over all particles; the particles that need more are then
+    gathered, most sub-steps first, so that each further sub-step is a
+    contiguous loop over those still moving.  ``each_particle=False``: every
+    particle takes the largest count.
     """
     n = U.size
     if u.size != n:
@@ -283,17 +318,13 @@ def advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps, each_particle=T
     for i in range(n):
         hs[i] = dt / n_sub[i]
         count[n_sub[i]] += 1
-    for i in range(n):             # first sub-step of every particle: vectorised
-        U[i], wf[i], wr[i] = _substep(U[i], wf[i], wr[i], B[i], C[i], D[i], E[i], u[i],
-                                      hs[i], hs[i] * inv_Iw, R, inv_m, c)
+    _sweep(U, wf, wr, B, C, D, E, u, hs, n, R, inv_Iw, inv_m, c)   # every particle once
     more = n - count[1]
     if more == 0:
         return
     if more == n and count[n_sub[0]] == n:      # one count for all: no reordering needed
         for _ in range(1, n_sub[0]):
-            for i in range(n):
-                U[i], wf[i], wr[i] = _substep(U[i], wf[i], wr[i], B[i], C[i], D[i], E[i], u[i],
-                                              hs[i], hs[i] * inv_Iw, R, inv_m, c)
+            _sweep(U, wf, wr, B, C, D, E, u, hs, n, R, inv_Iw, inv_m, c)
         return
     # The rest, ordered by decreasing sub-step count (counting sort).
     start = np.zeros(max_substeps + 2, dtype=np.int64)
@@ -316,9 +347,7 @@ def advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps, each_particle=T
     for s in range(2, n_sub[order[0]] + 1):
         while active > 0 and n_sub[order[active - 1]] < s:
             active -= 1
-        for j in range(active):
-            Us[j], wfs[j], wrs[j] = _substep(Us[j], wfs[j], wrs[j], Bs[j], Cs[j], Ds[j], Es[j],
-                                             us[j], hh[j], hh[j] * inv_Iw, R, inv_m, c)
+        _sweep(Us, wfs, wrs, Bs, Cs, Ds, Es, us, hh, active, R, inv_Iw, inv_m, c)
     for j in range(more):
         i = order[j]
         U[i], wf[i], wr[i] = Us[j], wfs[j], wrs[j]

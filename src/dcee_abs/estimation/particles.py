@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..numerics import KERNEL, exp
+from ..numerics import KERNEL, SUMS, exp
 
 #: Names of the columns of a particle array.
 FIELDS = ("U", "omega_f", "omega_r", "B", "C", "D", "E")
@@ -77,7 +77,7 @@ class ParticleSet:
 
     def mean(self) -> np.ndarray:
         """Weighted mean, eq. (17), (7,)."""
-        return self.weights @ self.values
+        return weighted_mean(self.values, self.weights)
 
     def covariance(self) -> np.ndarray:
         """Weighted covariance of eq. (22), (7, 7)."""
@@ -97,6 +97,27 @@ def effective_sample_size(weights: np.ndarray) -> float:
     return float(1.0 / np.dot(weights, weights))
 
 
+def weighted_mean(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """``sum_i W_i chi_i`` of normalised weights, eq. (17), per column ``(d,)``.
+
+    Compiled, so that the filter's step never calls into BLAS (whose thread pool
+    wakes up for a matrix-vector product of this size, at a cost of several
+    microseconds, and fights for the cores when runs go in parallel).
+    """
+    values = np.ascontiguousarray(values, dtype=float)
+    out = np.zeros(values.shape[1])
+    _weighted_mean(values, np.ascontiguousarray(weights, dtype=float), out)
+    return out
+
+
+@njit(**KERNEL)
+def _weighted_mean(values, weights, out):
+    n, d = values.shape
+    for i in range(n):
+        for j in range(d):
+            out[j] += weights[i] * values[i, j]
+
+
 def weighted_covariance(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """Weighted covariance of eq. (22).
 
@@ -109,11 +130,45 @@ def weighted_covariance(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
     weights : ndarray (n,)
         Non-negative weights (normalised or not).
     """
-    n = values.shape[0]
-    w = weights / weights.sum()
-    mu = w @ values
-    dev = values - mu
-    return (n / (n - 1)) * (dev.T * w) @ dev
+    values = np.ascontiguousarray(values, dtype=float)
+    weights = np.ascontiguousarray(weights, dtype=float)
+    if values.ndim != 2 or weights.shape != (values.shape[0],):
+        raise ValueError(f"values {values.shape} and weights {weights.shape} do not match")
+    return weighted_mean_cov(values, weights)[1]
+
+
+@njit(**SUMS)
+def weighted_mean_cov(values, weights):
+    """Weighted mean ``(d,)`` and covariance ``(d, d)`` of eq. (22), compiled.
+
+    The means in one pass over the rows, then the deviations as columns, so that
+    each of the ``d (d + 1) / 2`` sums is a contiguous loop the compiler
+    vectorises (the sums may be reordered: rounding only).
+    """
+    n, d = values.shape
+    tot = 0.0
+    for i in range(n):
+        tot += weights[i]
+    mean = np.zeros(d)
+    for i in range(n):
+        for j in range(d):
+            mean[j] += weights[i] * values[i, j]
+    mean /= tot
+    dev = np.empty((d, n))
+    for i in range(n):
+        for j in range(d):
+            dev[j, i] = values[i, j] - mean[j]
+    f = n / (n - 1.0) / tot
+    cov = np.empty((d, d))
+    for j in range(d):
+        a = dev[j]
+        for k in range(j + 1):
+            b = dev[k]
+            acc = 0.0
+            for i in range(n):
+                acc += weights[i] * a[i] * b[i]
+            cov[j, k] = cov[k, j] = acc * f
+    return mean, cov
 
 
 @njit(**KERNEL)
@@ -146,6 +201,23 @@ def weighted_mean_cov3(states, weights):
     mean = np.array([m0, m1, m2])
     cov = np.array([[c00, c01, c02], [c01, c11, c12], [c02, c12, c22]]) * f
     return mean, cov
+
+
+def take_rows(values: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``values[idx]`` as a new C-contiguous array (the resampled particles)."""
+    idx = np.asarray(idx)
+    if idx.size and (idx.min() < 0 or idx.max() >= len(values)):
+        raise IndexError(f"particle indices outside 0..{len(values) - 1}")
+    out = np.empty((idx.size, values.shape[1]))
+    _take_rows(np.ascontiguousarray(values, dtype=float), idx.astype(np.int64, copy=False), out)
+    return out
+
+
+@njit(**KERNEL)
+def _take_rows(values, idx, out):
+    for i in range(idx.size):
+        for j in range(values.shape[1]):
+            out[i, j] = values[idx[i], j]
 
 
 @njit(**KERNEL)

@@ -13,6 +13,7 @@ physical set ``B > 0, 0 < C <= 2, D > 0``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numba import njit
@@ -42,17 +43,20 @@ class UniformPrior:
 
     def sample_params(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """``(n, 4)`` draws of ``[B, C, D, E]``."""
-        lo = np.array([self.B[0], self.C[0], self.D[0], self.E[0]])
-        hi = np.array([self.B[1], self.C[1], self.D[1], self.E[1]])
+        lo, hi = self._box
         return lo + (hi - lo) * rng.random((n, 4))
 
     def contains(self, values: np.ndarray) -> np.ndarray:
         """Mask of particles whose parameters lie inside the prior's support."""
-        lo = np.array([self.B[0], self.C[0], self.D[0], self.E[0]])
-        hi = np.array([self.B[1], self.C[1], self.D[1], self.E[1]])
+        lo, hi = self._box
         out = np.empty(len(values), dtype=np.bool_)
         _inside(np.asarray(values, dtype=float), lo, hi, out)
         return out
+
+    @cached_property
+    def _box(self) -> tuple[np.ndarray, np.ndarray]:
+        return (np.array([self.B[0], self.C[0], self.D[0], self.E[0]]),
+                np.array([self.B[1], self.C[1], self.D[1], self.E[1]]))
 
     def sample(self, y0: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
         """``(n, 7)`` particles around the first measurement ``y0`` = [U, omega_f, omega_r]."""
@@ -75,5 +79,13 @@ def _inside(values, lo, hi, out):
 
 def physical(values: np.ndarray) -> np.ndarray:
     """Mask of particles whose parameters are physical: ``B > 0, 0 < C <= 2, D > 0``."""
-    B, C, D = values[:, 3], values[:, 4], values[:, 5]
-    return (B > 0) & (C > 0) & (C <= 2) & (D > 0)
+    out = np.empty(len(values), dtype=np.bool_)
+    _physical(np.asarray(values, dtype=float), out)
+    return out
+
+
+@njit(**KERNEL)
+def _physical(values, out):
+    for i in range(values.shape[0]):
+        B, C, D = values[i, 3], values[i, 4], values[i, 5]
+        out[i] = B > 0.0 and C > 0.0 and C <= 2.0 and D > 0.0

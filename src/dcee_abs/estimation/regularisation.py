@@ -10,9 +10,13 @@ magnitude.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
+
+from ..numerics import KERNEL
 
 
 def bandwidth(n: int, n_x: int) -> float:
@@ -27,16 +31,36 @@ def lower_factor(S: np.ndarray) -> np.ndarray:
     A tiny ridge, relative to each component's own variance, is added when the
     plain factorisation fails (a collapsed component).
     """
-    try:
-        return np.linalg.cholesky(S)
-    except np.linalg.LinAlgError:
-        scale = np.maximum(np.diag(S), 1e-300)
-        for ridge in (1e-12, 1e-9, 1e-6, 1e-3):
-            try:
-                return np.linalg.cholesky(S + np.diag(ridge * scale))
-            except np.linalg.LinAlgError:
-                continue
-        return np.diag(np.sqrt(scale))
+    S = np.ascontiguousarray(S, dtype=float)
+    D = np.empty_like(S)
+    if _cholesky(S, D):
+        return D
+    scale = np.maximum(np.diag(S), 1e-300)
+    for ridge in (1e-12, 1e-9, 1e-6, 1e-3):
+        if _cholesky(S + np.diag(ridge * scale), D):
+            return D
+    return np.diag(np.sqrt(scale))
+
+
+@njit(**KERNEL)
+def _cholesky(S, D):
+    # Cholesky-Banachiewicz on the lower triangle of S (a few dozen entries: a
+    # compiled loop costs less than the call into LAPACK).  False if S is not
+    # positive definite (or not finite).
+    d = S.shape[0]
+    D[:] = 0.0
+    for i in range(d):
+        for j in range(i + 1):
+            acc = S[i, j]
+            for k in range(j):
+                acc -= D[i, k] * D[j, k]
+            if i == j:
+                if not acc > 0.0:
+                    return False
+                D[i, i] = math.sqrt(acc)
+            else:
+                D[i, j] = acc / D[j, j]
+    return True
 
 
 @dataclass(frozen=True)
@@ -70,23 +94,91 @@ class GaussianKernelRegulariser:
     def regularise(self, values: np.ndarray, S: np.ndarray,
                    rng: np.random.Generator) -> np.ndarray:
         """Jittered copies of ``values`` ``(n, d)`` with covariance ``(scale h_opt)^2 S``."""
+        values = np.ascontiguousarray(values, dtype=float)
         n, d = values.shape
         h = self.scale * bandwidth(n, d)
         if self.floor is None and self.relative_floor is None:
-            return values + h * (rng.standard_normal((n, d)) @ lower_factor(S).T)
-        # Kernel jitter plus independent floor jitter (variance extra^2 where the
-        # kernel's own is below floor^2) is one Gaussian of covariance
-        # h^2 S + diag(extra^2): drawn at once, with half the random numbers.
-        floor = np.zeros(d) if self.floor is None else np.asarray(self.floor, dtype=float)
-        if self.relative_floor is not None:
-            floor = np.maximum(floor, np.asarray(self.relative_floor, dtype=float)
-                               * np.abs(values.mean(axis=0)))
-        if not self.joint_draw:
-            jitter = h * (rng.standard_normal((n, d)) @ lower_factor(S).T)
-            extra = np.sqrt(np.maximum(floor ** 2 - (h * np.sqrt(np.maximum(np.diag(S), 0.0))) ** 2,
-                                       0.0))
-            jitter += rng.standard_normal((n, d)) * extra
-            return values + jitter
-        kernel = h * h * S
-        extra2 = np.maximum(floor ** 2 - np.maximum(np.diag(kernel), 0.0), 0.0)
-        return values + rng.standard_normal((n, d)) @ lower_factor(kernel + np.diag(extra2)).T
+            return add_correlated_normals(values, h * lower_factor(S), rng)
+        if self.joint_draw:
+            # Kernel jitter plus independent floor jitter (variance extra^2 where
+            # the kernel's own is below floor^2) is one Gaussian of covariance
+            # h^2 S + diag(extra^2): drawn at once, with half the random numbers.
+            absolute, relative = self._floors(d)
+            cov = np.empty((d, d))
+            _jitter_covariance(values, np.ascontiguousarray(S, dtype=float), h, absolute,
+                               relative, cov)
+            return add_correlated_normals(values, lower_factor(cov), rng)
+        # Version 0.1: the kernel jitter and the floor jitter drawn separately.
+        absolute, relative = self._floors(d)
+        floor = np.maximum(absolute, relative * np.abs(values.mean(axis=0)))
+        jitter = h * (rng.standard_normal((n, d)) @ lower_factor(S).T)
+        extra = np.sqrt(np.maximum(floor ** 2 - (h * np.sqrt(np.maximum(np.diag(S), 0.0))) ** 2,
+                                   0.0))
+        jitter += rng.standard_normal((n, d)) * extra
+        return values + jitter
+
+    def _floors(self, d: int) -> tuple[np.ndarray, np.ndarray]:
+        absolute = np.zeros(d) if self.floor is None else np.asarray(self.floor, dtype=float)
+        relative = (np.zeros(d) if self.relative_floor is None
+                    else np.asarray(self.relative_floor, dtype=float))
+        if absolute.shape != (d,) or relative.shape != (d,):
+            raise ValueError(f"floors {self.floor!r} / {self.relative_floor!r} need {d} entries")
+        return absolute, relative
+
+
+@njit(**KERNEL)
+def _jitter_covariance(values, S, h, absolute, relative, out):
+    # h^2 S + diag(extra^2), extra^2 = max(floor^2 - h^2 S_jj, 0) and the floor
+    # the larger of the absolute one and relative * |mean of the column|.
+    n, d = values.shape
+    mean = np.zeros(d)
+    if relative.any():
+        for i in range(n):
+            for j in range(d):
+                mean[j] += values[i, j]
+        mean /= n
+    h2 = h * h
+    for j in range(d):
+        for k in range(d):
+            out[j, k] = h2 * S[j, k]
+    for j in range(d):
+        floor = max(absolute[j], relative[j] * abs(mean[j]))
+        out[j, j] += max(floor * floor - max(out[j, j], 0.0), 0.0)
+
+
+def add_correlated_normals(values: np.ndarray, factor: np.ndarray,
+                           rng: np.random.Generator) -> np.ndarray:
+    """``values + eps @ factor.T`` with ``eps ~ N(0, I)`` of the shape of ``values``.
+
+    The same normal numbers, in the same order, as ``rng.standard_normal(values.shape)``
+    (drawn in compiled code from the same generator, about three times faster
+    than numpy's own call); the product differs from numpy's only by rounding.
+    """
+    values = np.ascontiguousarray(values, dtype=float)
+    out = np.empty_like(values)
+    _add_correlated_normals(values, np.ascontiguousarray(factor, dtype=float), rng, out)
+    return out
+
+
+@njit(**KERNEL)
+def _add_correlated_normals(values, factor, rng, out):
+    # Drawn row by row (numpy's order), kept as columns so that each product
+    # term is a contiguous loop over the particles (vectorised).
+    n, d = values.shape
+    eps = np.empty((d, n))
+    acc = np.empty((d, n))
+    for i in range(n):
+        for j in range(d):
+            eps[j, i] = rng.standard_normal()
+            acc[j, i] = values[i, j]
+    for k in range(d):
+        a = acc[k]
+        for j in range(d):
+            f = factor[k, j]
+            if f != 0.0:                      # the factor is usually triangular
+                e = eps[j]
+                for i in range(n):
+                    a[i] += f * e[i]
+    for i in range(n):
+        for k in range(d):
+            out[i, k] = acc[k, i]

@@ -71,7 +71,20 @@ class StratifiedResampler:
 
     def resample(self, weights, rng, m=None):
         m = len(weights) if m is None else m
-        return _search(weights, (np.arange(m) + rng.random(m)) / m)
+        out = np.empty(m, dtype=np.int64)
+        _stratified(np.ascontiguousarray(weights, dtype=float), rng, out)
+        return out
+
+
+@njit(**KERNEL)
+def _stratified(weights, rng, out):
+    # The points (j + U_j) / m, drawn in compiled code from the same generator:
+    # the same numbers as (np.arange(m) + rng.random(m)) / m.
+    m = out.size
+    points = np.empty(m)
+    for j in range(m):
+        points[j] = (j + rng.random()) / m
+    _inverse_cdf(weights, points, out)
 
 
 class SystematicResampler:

@@ -27,7 +27,8 @@ from ..vehicle.params import VehicleParams
 from .likelihood import GaussianLikelihood
 from .mcmc import MetropolisHastingsMove
 from .model import DoubleCornerModel
-from .particles import COL, FIELDS, ParticleSet, reweight, summarise, weighted_covariance
+from .particles import (COL, FIELDS, ParticleSet, reweight, summarise, take_rows,
+                        weighted_covariance, weighted_mean)
 from .prior import UniformPrior, physical
 from .regularisation import GaussianKernelRegulariser
 from .resampling import StratifiedResampler
@@ -67,7 +68,7 @@ class Posterior:
 
     @cached_property
     def mean(self) -> np.ndarray:
-        return self.weights @ self._values
+        return weighted_mean(self._values, self.weights)
 
     @cached_property
     def _spread(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -235,7 +236,7 @@ class RegularizedParticleFilter:
             n_eff = reweight(ps.log_weights, loglik, w)
             K_o = self.threshold.gain(float(w @ ps.values[:, COL["D"]]))
             if n_eff <= K_o * self.n:
-                acceptance = self._resample_move(y, w)
+                acceptance = self._resample_move(y, w, loglik)
                 resampled = True
                 w = np.full(self.n, 1.0 / self.n)
         else:
@@ -250,11 +251,11 @@ class RegularizedParticleFilter:
                       "missing": float(self._missing)}
         return post
 
-    def _resample_move(self, y: np.ndarray, w: np.ndarray) -> float:
+    def _resample_move(self, y: np.ndarray, w: np.ndarray, loglik: np.ndarray) -> float:
         ps = self.particles
         S = weighted_covariance(ps.values, w) if self.regulariser is not None else None
         idx = self.resampler.resample(w, self._rng)
-        values = np.ascontiguousarray(ps.values[idx])
+        values = take_rows(ps.values, idx)
         ps.log_weights = np.zeros(self.n)
         if self.regulariser is None:
             ps.values = values
@@ -269,8 +270,9 @@ class RegularizedParticleFilter:
         def log_target(x):
             return self.likelihood.log_likelihood(x[:, :3], y)
 
+        # The resampled particles' own likelihood is their parents' (same states).
         ps.values, accepted = self.move.move(values, proposals, log_target, self._rng,
-                                             allowed=allowed)
+                                             log_target_current=loglik[idx], allowed=allowed)
         return float(accepted.mean())
 
     def _allowed(self, values: np.ndarray) -> np.ndarray:

@@ -40,8 +40,9 @@ VARIANTS = {
     "cost=literal": {"cost": "literal"},
     "roughening=off": {"roughening": None, "relative_roughening": None},
     "relative floor on D off": {"relative_roughening": None},
-    "filter of 0.1 (stiffest sub-steps, two-draw jitter)": {"substep_rule": "stiffest",
-                                                           "joint_jitter": False},
+    "sub-steps of 0.2 (step_ratio=1)": {"step_ratio": 1.0},
+    "filter of 0.1 (stiffest sub-steps of 0.2, two-draw jitter)": {
+        "substep_rule": "stiffest", "joint_jitter": False, "step_ratio": 1.0},
     "trigger=peak-force": {"trigger": "peak-force"},
     "retrogressive=off": {"retrogressive": False},
 }
