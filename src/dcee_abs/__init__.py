@@ -19,7 +19,7 @@ from .sensors import SpeedSensors
 from .simulation import SimulationResult, simulate
 from .vehicle import SevenDofPlant, VehicleParams, jaguar_xj
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 __all__ = [
     "simulate", "SimulationResult", "Controller", "CONTROLLERS", "make_controller",

@@ -274,7 +274,9 @@ def _sweep(U, wf, wr, B, C, D, E, u, hs, active, R, inv_Iw, inv_m, c):
 
     The loop runs over the two halves side by side: one sub-step is a long chain
     of dependent operations, and two independent chains per iteration keep the
-    vector units busier (about 13 % faster here).
+    vector units busier (about 10 % faster here; used only for the further
+    sub-steps at low speed, because each copy of the loop adds about 10 s to the
+    first compilation).
     """
     half = active // 2
     for j in range(half):
@@ -318,13 +320,17 @@ def advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps, each_particle=T
     for i in range(n):
         hs[i] = dt / n_sub[i]
         count[n_sub[i]] += 1
-    _sweep(U, wf, wr, B, C, D, E, u, hs, n, R, inv_Iw, inv_m, c)   # every particle once
+    for i in range(n):             # first sub-step of every particle: vectorised
+        U[i], wf[i], wr[i] = _substep(U[i], wf[i], wr[i], B[i], C[i], D[i], E[i], u[i],
+                                      hs[i], hs[i] * inv_Iw, R, inv_m, c)
     more = n - count[1]
     if more == 0:
         return
     if more == n and count[n_sub[0]] == n:      # one count for all: no reordering needed
         for _ in range(1, n_sub[0]):
-            _sweep(U, wf, wr, B, C, D, E, u, hs, n, R, inv_Iw, inv_m, c)
+            for i in range(n):
+                U[i], wf[i], wr[i] = _substep(U[i], wf[i], wr[i], B[i], C[i], D[i], E[i], u[i],
+                                              hs[i], hs[i] * inv_Iw, R, inv_m, c)
         return
     # The rest, ordered by decreasing sub-step count (counting sort).
     start = np.zeros(max_substeps + 2, dtype=np.int64)
