@@ -364,13 +364,19 @@ def test_step_ratio_scales_the_substep_count():
     B, C, D = np.full(5, 12.0), np.full(5, 1.5), np.full(5, 1.1)
     tau = VEH.I_w * np.maximum(U, 0.5) / (VEH.R ** 2 * B * C * D * VEH.m * VEH.g / 2)
     for ratio in (1.0, 2.0, 3.5):
-        model = DoubleCornerModel(VEH, step_ratio=ratio)
-        want = np.clip(np.ceil(1e-3 / (ratio * tau)), 1, model.max_substeps)
+        model = DoubleCornerModel(VEH, step_ratio=ratio)        # below 1 m/s only
+        want = np.clip(np.ceil(1e-3 / (np.where(U < 1.0, ratio, 1.0) * tau)), 1,
+                       model.max_substeps)
         assert np.array_equal(model.substep_counts(U, B, C, D), want)
         assert model.substeps_for(U, B, C, D) == want.max()
+    everywhere = DoubleCornerModel(VEH, step_ratio=2.0, step_ratio_below=np.inf)
+    assert np.array_equal(everywhere.substep_counts(U, B, C, D),
+                          np.clip(np.ceil(1e-3 / (2.0 * tau)), 1, 40))
     for bad in (0.0, -1.0, float("nan"), float("inf")):
         with pytest.raises(ValueError, match="step_ratio"):
             DoubleCornerModel(VEH, step_ratio=bad)
+    with pytest.raises(ValueError, match="step_ratio_below"):
+        DoubleCornerModel(VEH, step_ratio_below=-1.0)
 
 
 def test_compiled_helpers_match_their_numpy_formulas():

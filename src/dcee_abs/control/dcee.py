@@ -93,8 +93,11 @@ class DCEEController:
         :class:`~dcee_abs.estimation.GaussianKernelRegulariser`).
     step_ratio : float
         The filter model's longest sub-step in units of the wheel time constant
-        (see :class:`~dcee_abs.estimation.DoubleCornerModel`; 2 by default, 1 in
-        version 0.2).  With ``substep_rule="stiffest", joint_jitter=False,
+        below 1 m/s (see :class:`~dcee_abs.estimation.DoubleCornerModel`; 2 by
+        default, 1 in version 0.2).
+    step_ratio_below : float
+        The speed under which ``step_ratio`` applies [m/s] (default 1; ``inf``:
+        at every speed).  With ``substep_rule="stiffest", joint_jitter=False,
         step_ratio=1`` the filter runs the algorithm of version 0.1 (see
         ``docs/performance.md``).
     """
@@ -109,7 +112,8 @@ class DCEEController:
                  trigger: str = "innovation", roughening=DEFAULT_ROUGHENING,
                  gap_reset: tuple[float, float] | None = DEFAULT_GAP_RESET,
                  substep_rule: str = "particle", joint_jitter: bool = True,
-                 relative_roughening=DEFAULT_RELATIVE_ROUGHENING, step_ratio: float = 2.0) -> None:
+                 relative_roughening=DEFAULT_RELATIVE_ROUGHENING, step_ratio: float = 2.0,
+                 step_ratio_below: float = 1.0) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
             raise ValueError(f"actions {actions!r} must be two or more finite increments")
@@ -136,6 +140,9 @@ class DCEEController:
         if not (step_ratio > 0 and np.isfinite(step_ratio)):
             raise ValueError(f"step_ratio={step_ratio!r} must be a positive number")
         self.step_ratio = float(step_ratio)
+        if not step_ratio_below >= 0:
+            raise ValueError(f"step_ratio_below={step_ratio_below!r} m/s must be >= 0")
+        self.step_ratio_below = float(step_ratio_below)
         self.joint_jitter = bool(joint_jitter)
         self.relative_roughening = relative_roughening
         self.filter: RegularizedParticleFilter | None = None
@@ -149,7 +156,7 @@ class DCEEController:
                 f"roughening={self.roughening}, relative={self.relative_roughening}, retrogressive="
                 f"{self.trigger if self.retrogressive else 'off'}, gap_reset={self.gap_reset}, "
                 f"substep_rule={self.substep_rule}, joint_jitter={self.joint_jitter}, "
-                f"step_ratio={self.step_ratio:g}")
+                f"step_ratio={self.step_ratio:g} below {self.step_ratio_below:g} m/s")
 
     @property
     def diagnostics(self):
@@ -174,7 +181,8 @@ class DCEEController:
         self.filter = RegularizedParticleFilter(
             context.vehicle, self.particles, dt=context.dt,
             model=DoubleCornerModel(context.vehicle, dt=context.dt, substep_rule=self.substep_rule,
-                                    step_ratio=self.step_ratio),
+                                    step_ratio=self.step_ratio,
+                                    step_ratio_below=self.step_ratio_below),
             trigger=self.trigger if self.retrogressive else None,
             regulariser=GaussianKernelRegulariser(floor=self.roughening,
                                                   relative_floor=self.relative_roughening,

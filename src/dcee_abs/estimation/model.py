@@ -24,8 +24,9 @@ implicit in the wheel spins (the tyre force linearised in omega with the
 analytic Magic Formula slope; stable for any step where the slope is
 positive) and explicit in U.  Past the friction peak the linearisation
 overshoots, so each particle takes the sub-steps its own wheel mode needs:
-enough for ``h <= r tau_i`` with ``r = step_ratio`` (2 by default; at least
-``substeps``, at most ``max_substeps``).  (Before version 0.2 every particle
+enough for ``h <= r tau_i`` with ``r = step_ratio`` below ``step_ratio_below``
+(2 below 1 m/s by default) and ``r = 1`` above (at least ``substeps``, at most
+``max_substeps``).  (Before version 0.2 every particle
 took the count of the stiffest one, and before 0.3 the step was ``h <= tau_i``;
 ``docs/performance.md`` has the one-period error of the wheel speed under each
 rule, measured on the filter's own particle clouds.)
@@ -94,8 +95,11 @@ class DoubleCornerModel:
         ``docs/performance.md``).
     step_ratio : float
         Longest sub-step in units of the particle's wheel time constant ``tau``
-        (module doc): 2 by default, 1 up to version 0.2 (twice the sub-steps at
-        low speed; ``docs/performance.md`` has the one-period errors of both).
+        (module doc) below ``step_ratio_below``; above it the sub-step is at most
+        ``tau``.  2 by default; 1 is the rule of version 0.2 (``docs/performance.md``
+        has the one-period errors of both and why only at low speed).
+    step_ratio_below : float
+        Speed under which ``step_ratio`` applies [m/s] (default 1).
     """
 
     vehicle: VehicleParams
@@ -105,18 +109,21 @@ class DoubleCornerModel:
     u_floor: float = U_FLOOR
     substep_rule: str = "particle"
     step_ratio: float = 2.0
+    step_ratio_below: float = 1.0
 
     def __post_init__(self):
         if self.substeps < 1:
             raise ValueError(f"substeps={self.substeps!r} must be >= 1")
         if not (self.step_ratio > 0 and math.isfinite(self.step_ratio)):
             raise ValueError(f"step_ratio={self.step_ratio!r} must be a positive number")
+        if not self.step_ratio_below >= 0:
+            raise ValueError(f"step_ratio_below={self.step_ratio_below!r} m/s must be >= 0")
         if self.substep_rule not in ("particle", "stiffest"):
             raise ValueError(f"substep_rule {self.substep_rule!r} must be 'particle' or 'stiffest'")
         v = self.vehicle
         object.__setattr__(self, "_p", np.array(
-            [v.m, v.g, v.R, v.I_w, v.a, -v.b, v.L, v.h, self.u_floor, self.dt, self.step_ratio],
-            dtype=float))
+            [v.m, v.g, v.R, v.I_w, v.a, -v.b, v.L, v.h, self.u_floor, self.dt, self.step_ratio,
+             self.step_ratio_below], dtype=float))
 
     @property
     def each_particle(self) -> bool:
@@ -186,8 +193,8 @@ class DoubleCornerModel:
 
 
 # ---------------------------------------------------------------- kernels
-# Packed constants: m, g, R, I_w, a, |b|, L, h, u_floor, dt, step_ratio.
-_M, _G, _R, _IW, _A, _BABS, _L, _H, _UFLOOR, _DT, _RATIO = range(11)
+# Packed constants: m, g, R, I_w, a, |b|, L, h, u_floor, dt, step_ratio, step_ratio_below.
+_M, _G, _R, _IW, _A, _BABS, _L, _H, _UFLOOR, _DT, _RATIO, _RATIO_BELOW = range(12)
 
 
 @njit(**INLINE)
@@ -218,11 +225,13 @@ def axle_forces(U, wf, wr, B, C, D, E, c):
 def substep_count(U, B, C, D, p, substeps, max_substeps):
     """Sub-steps one particle's wheel mode needs over a period: ``ceil(dt / (r tau))``
     with ``tau = I_w max(U, U_floor) / (R^2 B C D F_z,max)`` (module doc) and ``r``
-    the model's ``step_ratio``, clipped to ``[substeps, max_substeps]``."""
+    the model's ``step_ratio`` below ``step_ratio_below`` (else 1), clipped to
+    ``[substeps, max_substeps]``."""
     stiff = B * C * D / max(U, p[_UFLOOR])
     Fz_max = p[_M] * p[_G] / 2.0     # a front tyre carrying all of its axle's share and more
     tau = p[_IW] / (p[_R] * p[_R] * stiff * Fz_max)
-    need = math.ceil(p[_DT] / (p[_RATIO] * tau)) if tau > 0.0 else 1.0
+    ratio = p[_RATIO] if U < p[_RATIO_BELOW] else 1.0
+    need = math.ceil(p[_DT] / (ratio * tau)) if tau > 0.0 else 1.0
     return int(min(max(substeps, need), max_substeps))
 
 

@@ -6,12 +6,16 @@
    (dry, wet, snow; seeds 0-1); whenever the filter's mean speed first falls
    below 20, 10, 5, 3, 2, 1.5, 1, 0.8 and 0.6 m/s, its particles and the torque
    about to be applied are kept.  Each such cloud is predicted one period with
-   ``step_ratio`` 1 and 2 and compared with 400 sub-steps: the error of the
-   front wheel's speed ``R omega_f`` [m/s] (the sensor's standard deviation is
-   0.2 m/s), and the mean sub-step count per particle (the cost).
-2. **Closed loop.** DCEE at its defaults with either ratio, stops from 20 m/s
-   on dry, wet, snow and dry to wet at 0.5 s, seeds 0..N-1: distance, worst
-   ratio to the bound, wheel lock, step time.
+   ``step_ratio`` 1 and 2 (at every speed) and compared with 400 sub-steps:
+   the error of the front wheel's speed ``R omega_f`` [m/s] (the sensor's
+   standard deviation is 0.2 m/s), and the mean sub-step count per particle
+   (the cost).
+2. **Closed loop.** DCEE at its defaults with the rule of version 0.2 (ratio
+   1), the default (ratio 2 below 1 m/s), ratio 2 below 2 m/s and ratio 2 at every
+   speed; stops
+   from 20 m/s on dry, wet, snow and dry to wet at 0.5 s and at 9 m, seeds
+   0..N-1: distance, worst ratio to the bound (also over seeds 0-3, those of
+   the DCEE issue's acceptance), wheel lock, step time.
 
 Every number is measured here.
 """
@@ -24,14 +28,19 @@ import sys
 
 import numpy as np
 
-from .. import DRY, WET, TimeSwitchRoad, simulate
+from .. import DRY, WET, DistanceSwitchRoad, TimeSwitchRoad, simulate
 from ..control.dcee import DCEEController
 from ..estimation.model import DoubleCornerModel
 from .common import run_parallel, table, write_lines
 
 SPEEDS = (20.0, 10.0, 5.0, 3.0, 2.0, 1.5, 1.0, 0.8, 0.6)
 RATIOS = (1.0, 2.0)
-ROADS = ("dry", "wet", "snow", "dry->wet@0.5s")
+ROADS = ("dry", "wet", "snow", "dry->wet@0.5s", "dry->wet@9m")
+#: The closed-loop variants: (name, DCEEController keywords).
+RULES = (("0.2: ratio 1", {"step_ratio": 1.0}),
+         ("default: ratio 2 below 1 m/s", {}),
+         ("ratio 2 below 2 m/s", {"step_ratio_below": 2.0}),
+         ("ratio 2 at every speed", {"step_ratio": 2.0, "step_ratio_below": float("inf")}))
 
 
 class _Recording(DCEEController):
@@ -53,7 +62,11 @@ class _Recording(DCEEController):
 
 
 def _road(name):
-    return TimeSwitchRoad(DRY, WET, 0.5) if name == "dry->wet@0.5s" else name
+    if name == "dry->wet@0.5s":
+        return TimeSwitchRoad(DRY, WET, 0.5)
+    if name == "dry->wet@9m":
+        return DistanceSwitchRoad(DRY, WET, 9.0)
+    return name
 
 
 def _clouds(job):
@@ -67,7 +80,8 @@ def _clouds(job):
         ref = fine.predict(values, u)
         row = {"speed": target, "U": U}
         for ratio in RATIOS:
-            m = DoubleCornerModel(model.vehicle, dt=model.dt, step_ratio=ratio)
+            m = DoubleCornerModel(model.vehicle, dt=model.dt, step_ratio=ratio,
+                                  step_ratio_below=float("inf"))
             got = m.predict(values, u)
             err = np.abs(got[:, 1] - ref[:, 1]) * model.vehicle.R
             counts = m.substep_counts(values[:, 0], values[:, 3], values[:, 4], values[:, 5])
@@ -77,11 +91,12 @@ def _clouds(job):
 
 
 def _closed_loop(job):
-    ratio, surface, seed = job
-    r = simulate(DCEEController(step_ratio=ratio), _road(surface), 20.0, seed=seed)
+    rule, surface, seed = job
+    r = simulate(DCEEController(**dict(RULES)[rule]), _road(surface), 20.0, seed=seed)
     m = r.metrics
     return {"distance": m.stop_distance_m, "ratio": m.distance_ratio, "lock": m.wheel_lock_s,
-            "p99": m.controller_step_us_p99, "median": m.controller_step_us_median}
+            "p99": m.controller_step_us_p99, "median": m.controller_step_us_median,
+            "D_error": (r.estimator or {}).get("D_rel_error_final")}
 
 
 def part_accuracy(workers: int) -> list[str]:
@@ -107,30 +122,43 @@ def part_accuracy(workers: int) -> list[str]:
             "sub-steps: mean per particle.", "", table(header, rows), ""]
 
 
+def _d_error(rs) -> str:
+    errs = [r["D_error"] for _, r in rs]
+    if any(e is None or e != e for e in errs):
+        return "-"
+    first = [r["D_error"] for s, r in rs if s < 3]
+    return f"{100 * np.mean(errs):.2f} / {100 * max(errs):.2f} ({100 * max(first):.2f})"
+
+
 def part_closed_loop(seeds: int, workers: int) -> list[str]:
-    jobs = [(ratio, road, seed) for ratio in RATIOS for road in ROADS for seed in range(seeds)]
+    jobs = [(rule, road, seed) for rule, _ in RULES for road in ROADS for seed in range(seeds)]
     results, wall = run_parallel(_closed_loop, jobs, workers)
     rows = []
     for road in ROADS:
-        for ratio in RATIOS:
-            rs = [r for j, r in results if j[0] == ratio and j[1] == road]
-            d = np.array([r["distance"] for r in rs])
-            rows.append([road, f"{ratio:g}", f"{d.mean():.3f} +- {d.std(ddof=1):.3f}",
-                         f"{max(r['ratio'] for r in rs):.3f}",
-                         f"{max(r['lock'] for r in rs):.3f}",
-                         f"{np.median([r['median'] for r in rs]):.0f} / "
-                         f"{np.median([r['p99'] for r in rs]):.0f}"])
-        base = np.array([r["distance"] for j, r in results if j[0] == RATIOS[0] and j[1] == road])
-        new = np.array([r["distance"] for j, r in results if j[0] == RATIOS[1] and j[1] == road])
-        se = np.sqrt(base.var(ddof=1) / base.size + new.var(ddof=1) / new.size)
-        rows.append([road, "change", f"{100 * (new.mean() / base.mean() - 1):+.2f} % "
-                     f"({(new.mean() - base.mean()) / se:+.1f} s.e.)", "", "", ""])
-    header = ["road", "step_ratio", "distance m, mean +- sd", "worst ratio", "worst lock s",
-              "step us median / p99"]
+        base = None
+        for rule, _ in RULES:
+            rs = [(j[2], r) for j, r in results if j[0] == rule and j[1] == road]
+            d = np.array([r["distance"] for _, r in rs])
+            if base is None:
+                base, change = d, ""
+            else:
+                se = np.sqrt(base.var(ddof=1) / base.size + d.var(ddof=1) / d.size)
+                change = (f"{100 * (d.mean() / base.mean() - 1):+.2f} % "
+                          f"({(d.mean() - base.mean()) / se:+.1f} s.e.)")
+            rows.append([road, rule, f"{d.mean():.3f} +- {d.std(ddof=1):.3f}", change,
+                         f"{max(r['ratio'] for _, r in rs):.3f}",
+                         f"{max(r['ratio'] for s, r in rs if s < 4):.3f}",
+                         f"{max(r['lock'] for _, r in rs):.3f}", _d_error(rs),
+                         f"{np.median([r['median'] for _, r in rs]):.0f} / "
+                         f"{np.median([r['p99'] for _, r in rs]):.0f}"])
+    header = ["road", "sub-step rule", "distance m, mean +- sd", "change of the mean",
+              "worst ratio", "worst ratio, seeds 0-3", "worst lock s",
+              "D error at the end %, mean / worst (seeds 0-2)", "step us median / p99"]
     return ["## Closed loop", "",
-            f"{len(jobs)} DCEE stops from 20 m/s at the defaults but the ratio, seeds "
+            f"{len(jobs)} DCEE stops from 20 m/s at the defaults but the sub-step rule, seeds "
             f"0..{seeds - 1}, {wall:.0f} s on {workers} workers (step times with two runs "
-            "sharing the machine).", "", table(header, rows), ""]
+            "sharing the machine). Change: against the rule of 0.2, in standard errors of "
+            "the difference of the means.", "", table(header, rows), ""]
 
 
 def main(argv=None) -> int:
