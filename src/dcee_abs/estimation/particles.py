@@ -205,19 +205,22 @@ def weighted_mean_cov3(states, weights):
 
 def take_rows(values: np.ndarray, idx: np.ndarray) -> np.ndarray:
     """``values[idx]`` as a new C-contiguous array (the resampled particles)."""
-    idx = np.asarray(idx)
-    if idx.size and (idx.min() < 0 or idx.max() >= len(values)):
-        raise IndexError(f"particle indices outside 0..{len(values) - 1}")
+    idx = np.asarray(idx).astype(np.int64, copy=False)
     out = np.empty((idx.size, values.shape[1]))
-    _take_rows(np.ascontiguousarray(values, dtype=float), idx.astype(np.int64, copy=False), out)
+    if not _take_rows(np.ascontiguousarray(values, dtype=float), idx, out):
+        raise IndexError(f"particle indices outside 0..{len(values) - 1}")
     return out
 
 
 @njit(**KERNEL)
 def _take_rows(values, idx, out):
+    n = values.shape[0]
     for i in range(idx.size):
+        if idx[i] < 0 or idx[i] >= n:
+            return False
         for j in range(values.shape[1]):
             out[i, j] = values[idx[i], j]
+    return True
 
 
 @njit(**KERNEL)
