@@ -149,7 +149,8 @@ def part_show(args):
     steps = [r["step_median"] for r in dry]
     p99 = [r["step_p99"] for r in dry]
     lines += [f"Controller step at the defaults (dry, 20 m/s): median {np.median(steps):.0f} us, "
-              f"99th percentile {np.median(p99):.0f} us (median over seeds).", ""]
+              f"99th percentile {np.median(p99):.0f} us (median over seeds, with {args.workers} "
+              "runs sharing the machine; `dcee-abs bench` times one run alone).", ""]
     return lines
 
 
