@@ -227,11 +227,11 @@ def substep_count(U, B, C, D, p, substeps, max_substeps):
     with ``tau = I_w max(U, U_floor) / (R^2 B C D F_z,max)`` (module doc) and ``r``
     the model's ``step_ratio`` below ``step_ratio_below`` (else 1), clipped to
     ``[substeps, max_substeps]``."""
-    stiff = B * C * D / max(U, p[_UFLOOR])
     Fz_max = p[_M] * p[_G] / 2.0     # a front tyre carrying all of its axle's share and more
-    tau = p[_IW] / (p[_R] * p[_R] * stiff * Fz_max)
     ratio = p[_RATIO] if U < p[_RATIO_BELOW] else 1.0
-    need = math.ceil(p[_DT] / (ratio * tau)) if tau > 0.0 else 1.0
+    # dt / (r tau) with one division: dt R^2 B C D F_z,max / (r I_w max(U, U_floor)).
+    steps = (p[_DT] * p[_R] * p[_R] * Fz_max * (B * C * D)) / (ratio * p[_IW] * max(U, p[_UFLOOR]))
+    need = math.ceil(steps) if steps > 0.0 else 1.0
     return int(min(max(substeps, need), max_substeps))
 
 
