@@ -19,10 +19,10 @@ import sys
 
 import numpy as np
 
-from .. import DRY, WET, DistanceSwitchRoad, TimeSwitchRoad, simulate
+from .. import simulate
 from ..control.dcee import DCEEController
 from ..metrics import friction_tracking_error
-from .common import run_parallel, table, write_lines
+from .common import road_by_name, run_parallel, table, write_lines
 
 MPH = 0.44704
 PAPER_STOP_TIME = 2.274
@@ -48,17 +48,9 @@ VARIANTS = {
 }
 
 
-def _road(name):
-    if name == "dry->wet@0.5s":
-        return TimeSwitchRoad(DRY, WET, 0.5)
-    if name == "dry->wet@9m":
-        return DistanceSwitchRoad(DRY, WET, 9.0)
-    return name
-
-
 def _one(job):
     settings, surface, v0, seed = job
-    r = simulate(DCEEController(**dict(settings)), _road(surface), v0, seed=seed)
+    r = simulate(DCEEController(**dict(settings)), road_by_name(surface), v0, seed=seed)
     m = r.metrics
     s = r.signals
     out = {"stop_time_s": m.stop_time_s, "stop_distance_m": m.stop_distance_m,

@@ -28,10 +28,10 @@ import sys
 
 import numpy as np
 
-from .. import DRY, WET, DistanceSwitchRoad, TimeSwitchRoad, simulate
+from .. import simulate
 from ..control.dcee import DCEEController
 from ..estimation.model import DoubleCornerModel
-from .common import run_parallel, table, write_lines
+from .common import road_by_name, run_parallel, table, write_lines
 
 SPEEDS = (20.0, 10.0, 5.0, 3.0, 2.0, 1.5, 1.0, 0.8, 0.6)
 RATIOS = (1.0, 2.0)
@@ -61,14 +61,6 @@ class _Recording(DCEEController):
         return u
 
 
-def _road(name):
-    if name == "dry->wet@0.5s":
-        return TimeSwitchRoad(DRY, WET, 0.5)
-    if name == "dry->wet@9m":
-        return DistanceSwitchRoad(DRY, WET, 9.0)
-    return name
-
-
 def _clouds(job):
     surface, seed = job
     ctrl = _Recording()
@@ -92,7 +84,7 @@ def _clouds(job):
 
 def _closed_loop(job):
     rule, surface, seed = job
-    r = simulate(DCEEController(**dict(RULES)[rule]), _road(surface), 20.0, seed=seed)
+    r = simulate(DCEEController(**dict(RULES)[rule]), road_by_name(surface), 20.0, seed=seed)
     m = r.metrics
     return {"distance": m.stop_distance_m, "ratio": m.distance_ratio, "lock": m.wheel_lock_s,
             "p99": m.controller_step_us_p99, "median": m.controller_step_us_median,
