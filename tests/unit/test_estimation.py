@@ -423,6 +423,10 @@ def test_mh_move_uses_the_given_current_target_and_rejects_disallowed():
     out, acc = move.move(x, prop, lambda v: np.full(len(v), -np.inf), np.random.default_rng(0),
                          log_target_current=np.zeros(4))
     assert not acc.any() and np.array_equal(out, x)
+    # Both impossible (-inf - -inf is NaN): rejected, as log(u) < NaN is false.
+    out, acc = move.move(x, prop, lambda v: np.full(len(v), -np.inf), np.random.default_rng(0),
+                         log_target_current=np.full(4, -np.inf))
+    assert not acc.any()
 
 
 def test_two_draw_floor_jitter_is_the_previous_formula():

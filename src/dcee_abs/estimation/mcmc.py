@@ -15,7 +15,7 @@ from typing import Callable
 import numpy as np
 from numba import njit
 
-from ..numerics import KERNEL
+from ..numerics import KERNEL, exp
 
 
 @dataclass(frozen=True)
@@ -49,22 +49,24 @@ class MetropolisHastingsMove:
         proposals = np.ascontiguousarray(proposals, dtype=float)
         cur = log_target(values) if log_target_current is None else log_target_current
         new = log_target(proposals)
-        log_u = np.log(rng.random(len(values)))
+        u = rng.random(len(values))
         ok = (np.ones(len(values), dtype=np.bool_) if allowed is None
               else np.ascontiguousarray(allowed(proposals), dtype=np.bool_))
         out, accept = np.empty_like(values), np.empty(len(values), dtype=np.bool_)
         _accept(values, proposals, np.ascontiguousarray(cur, dtype=float),
-                np.ascontiguousarray(new, dtype=float), log_u, ok, out, accept)
+                np.ascontiguousarray(new, dtype=float), u, ok, out, accept)
         return out, accept
 
 
 @njit(**KERNEL)
-def _accept(values, proposals, cur, new, log_u, ok, out, accept):
-    # Accept when log(u) < log pi(chi*) - log pi(chi) and chi* is allowed.
+def _accept(values, proposals, cur, new, u, ok, out, accept):
+    # Accept when u < pi(chi*) / pi(chi) = exp(log pi(chi*) - log pi(chi)) and chi* is
+    # allowed (the same test as log u < difference; exp is the branch-free one of
+    # dcee_abs.numerics, so the loop vectorises).  Selects, not branches.
     n, d = values.shape
     for i in range(n):
-        a = ok[i] and log_u[i] < new[i] - cur[i]
-        accept[i] = a
-        src = proposals if a else values
+        accept[i] = ok[i] & (u[i] < exp(new[i] - cur[i]))
+    for i in range(n):
+        a = accept[i]
         for j in range(d):
-            out[i, j] = src[i, j]
+            out[i, j] = proposals[i, j] if a else values[i, j]

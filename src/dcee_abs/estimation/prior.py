@@ -73,7 +73,7 @@ def _inside(values, lo, hi, out):
         ok = True
         for j in range(4):
             x = values[i, 3 + j]
-            ok = ok and lo[j] <= x <= hi[j]
+            ok = ok & (lo[j] <= x) & (x <= hi[j])        # no short cut: no branches
         out[i] = ok
 
 
@@ -88,4 +88,4 @@ def physical(values: np.ndarray) -> np.ndarray:
 def _physical(values, out):
     for i in range(values.shape[0]):
         B, C, D = values[i, 3], values[i, 4], values[i, 5]
-        out[i] = B > 0.0 and C > 0.0 and C <= 2.0 and D > 0.0
+        out[i] = (B > 0.0) & (C > 0.0) & (C <= 2.0) & (D > 0.0)
