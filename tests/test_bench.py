@@ -8,9 +8,11 @@ def test_bench_parts_report_their_figures():
     assert c["particles"] == 250 and c["steps"] > 100
     assert 0 < c["median_us"] <= c["p99_us"] <= c["max_us"]
     assert bench.plant_speed(0.05) > 0
+    assert bench.reference_us(5) > 0
     m = bench.machine()
     assert m["cpus"] >= 1 and m["numpy"]
     text = bench.format_bench({"machine": m, "default_particles": 250, "controller": [c],
                                "plant_sim_s_per_wall_s": 1.0, "dcee_stop_new_process_s": 2.0,
                                "peak_rss_mb": 100.0})
     assert "250 (default)" in text and "simulated s per wall s" in text
+    assert "machine speed check" in text

@@ -76,6 +76,21 @@ def full_stop_wall_time(cold: bool = False) -> float:
         return time.perf_counter() - t0
 
 
+def reference_us(reps: int = 50) -> float:
+    """Median time of a fixed numpy workload, 28 000 normal draws [us].
+
+    Not ours to speed up: it says how fast the machine is while the bench runs,
+    so that a run on a busy or throttled machine can be told apart.
+    """
+    rng = np.random.default_rng(0)
+    times = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        rng.standard_normal(28_000)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times) * 1e6)
+
+
 def machine() -> dict:
     import numba
     from llvmlite import binding
@@ -93,9 +108,11 @@ def run_bench(particles=PARTICLES, log=lambda msg: print(msg, file=sys.stderr)) 
     default = DCEEController().particles
     counts = sorted(set(particles) | {default})
     out = {"machine": machine(), "threads": 1, "default_particles": default, "controller": []}
+    out["reference_us_before"] = reference_us()
     for n in counts:
         log(f"bench: DCEE at {n} particles ...")
         out["controller"].append(controller_step_times(n))
+    out["reference_us_after"] = reference_us()
     log("bench: plant ...")
     out["plant_sim_s_per_wall_s"] = plant_speed()
     log("bench: one 20 m/s dry stop with DCEE as a new process (3 times) ...")
@@ -119,6 +136,9 @@ def format_bench(b: dict) -> str:
         "", "DCEE controller step (filter included), 20 m/s dry stop, after a warm-up stop and "
         "50 steps:", "",
         table(["particles", "median us", "p99 us", "max us", "% over 1 ms", "steps"], rows), "",
+        f"machine speed check (28 000 numpy normal draws, before / after the controller runs): "
+        f"{b.get('reference_us_before', float('nan')):.0f} / "
+        f"{b.get('reference_us_after', float('nan')):.0f} us",
         f"plant: {b['plant_sim_s_per_wall_s']:.1f} simulated s per wall s",
         f"one 20 m/s dry stop with DCEE, new process: {b['dcee_stop_new_process_s']:.2f} s "
         f"(kernels cached; {b.get('dcee_stop_cold_cache_s', float('nan')):.1f} s with an empty "
