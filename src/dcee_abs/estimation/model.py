@@ -335,12 +335,6 @@ def advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps, each_particle=T
     more = n - count[1]
     if more == 0:
         return
-    if more == n and count[n_sub[0]] == n:      # one count for all: no reordering needed
-        for _ in range(1, n_sub[0]):
-            for i in range(n):
-                U[i], wf[i], wr[i] = _substep(U[i], wf[i], wr[i], B[i], C[i], D[i], E[i], u[i],
-                                              hs[i], hs[i] * inv_Iw, R, inv_m, c)
-        return
     # The rest, ordered by decreasing sub-step count (counting sort).
     start = np.zeros(max_substeps + 2, dtype=np.int64)
     pos = 0
