@@ -33,7 +33,7 @@ from numba import njit
 
 from ..estimation import (DoubleCornerModel, GaussianKernelRegulariser, RegularizedParticleFilter,
                           StratifiedResampler)
-from ..estimation.model import advance, columns, front_force_and_peak
+from ..estimation.model import advance, check_substep_settings, columns, front_force_and_peak
 from ..estimation.particles import COL
 from ..numerics import KERNEL, exp
 from .base import ControlContext, Measurement
@@ -134,14 +134,9 @@ class DCEEController:
         if gap_reset is not None and not (0 < gap_reset[0] < 1 and gap_reset[1] > 0):
             raise ValueError(f"gap_reset {gap_reset!r} must be (fraction in (0, 1), seconds > 0)")
         self.gap_reset = gap_reset
-        if substep_rule not in ("particle", "stiffest"):
-            raise ValueError(f"substep_rule {substep_rule!r} must be 'particle' or 'stiffest'")
+        check_substep_settings(substep_rule, step_ratio, step_ratio_below)   # an early error
         self.substep_rule = substep_rule
-        if not (step_ratio > 0 and np.isfinite(step_ratio)):
-            raise ValueError(f"step_ratio={step_ratio!r} must be a positive number")
         self.step_ratio = float(step_ratio)
-        if not step_ratio_below >= 0:
-            raise ValueError(f"step_ratio_below={step_ratio_below!r} m/s must be >= 0")
         self.step_ratio_below = float(step_ratio_below)
         self.joint_jitter = bool(joint_jitter)
         self.relative_roughening = relative_roughening

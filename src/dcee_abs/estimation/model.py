@@ -47,6 +47,17 @@ from ..vehicle.brake import brake
 from ..vehicle.params import VehicleParams
 
 
+def check_substep_settings(substep_rule: str, step_ratio: float, step_ratio_below: float) -> None:
+    """Raise ``ValueError`` naming the bad value of the sub-step settings of
+    :class:`DoubleCornerModel` (also called by controllers that build one later)."""
+    if substep_rule not in ("particle", "stiffest"):
+        raise ValueError(f"substep_rule {substep_rule!r} must be 'particle' or 'stiffest'")
+    if not (step_ratio > 0 and math.isfinite(step_ratio)):
+        raise ValueError(f"step_ratio={step_ratio!r} must be a positive number")
+    if not step_ratio_below >= 0:
+        raise ValueError(f"step_ratio_below={step_ratio_below!r} m/s must be >= 0")
+
+
 @dataclass(frozen=True)
 class AxleForces:
     """Per-wheel quantities of the double-corner model, each ``(n,)``.
@@ -114,12 +125,7 @@ class DoubleCornerModel:
     def __post_init__(self):
         if self.substeps < 1:
             raise ValueError(f"substeps={self.substeps!r} must be >= 1")
-        if not (self.step_ratio > 0 and math.isfinite(self.step_ratio)):
-            raise ValueError(f"step_ratio={self.step_ratio!r} must be a positive number")
-        if not self.step_ratio_below >= 0:
-            raise ValueError(f"step_ratio_below={self.step_ratio_below!r} m/s must be >= 0")
-        if self.substep_rule not in ("particle", "stiffest"):
-            raise ValueError(f"substep_rule {self.substep_rule!r} must be 'particle' or 'stiffest'")
+        check_substep_settings(self.substep_rule, self.step_ratio, self.step_ratio_below)
         v = self.vehicle
         object.__setattr__(self, "_p", np.array(
             [v.m, v.g, v.R, v.I_w, v.a, -v.b, v.L, v.h, self.u_floor, self.dt, self.step_ratio,

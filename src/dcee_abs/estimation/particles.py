@@ -141,7 +141,8 @@ def weighted_covariance(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
 def weighted_mean_cov(values, weights):
     """Weighted mean ``(d,)`` and covariance ``(d, d)`` of eq. (22), compiled.
 
-    The means in one pass over the rows, then the deviations as columns, so that
+    The means in one pass over the rows (:func:`weighted_mean`'s kernel, divided
+    by the total weight), then the deviations as columns, so that
     each of the ``d (d + 1) / 2`` sums is a contiguous loop the compiler
     vectorises (the sums may be reordered: rounding only).
     """
@@ -150,9 +151,7 @@ def weighted_mean_cov(values, weights):
     for i in range(n):
         tot += weights[i]
     mean = np.zeros(d)
-    for i in range(n):
-        for j in range(d):
-            mean[j] += weights[i] * values[i, j]
+    _weighted_mean(values, weights, mean)
     mean /= tot
     dev = np.empty((d, n))
     for i in range(n):

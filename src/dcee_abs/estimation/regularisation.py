@@ -97,19 +97,18 @@ class GaussianKernelRegulariser:
         values = np.ascontiguousarray(values, dtype=float)
         n, d = values.shape
         h = self.scale * bandwidth(n, d)
-        if self.floor is None and self.relative_floor is None:
-            return add_correlated_normals(values, h * lower_factor(S), rng)
-        if self.joint_draw:
+        absolute, relative = self._floors(d)
+        no_floor = self.floor is None and self.relative_floor is None
+        if self.joint_draw or no_floor:
             # Kernel jitter plus independent floor jitter (variance extra^2 where
             # the kernel's own is below floor^2) is one Gaussian of covariance
-            # h^2 S + diag(extra^2): drawn at once, with half the random numbers.
-            absolute, relative = self._floors(d)
+            # h^2 S + diag(extra^2): drawn at once, with half the random numbers
+            # (without floors, extra = 0 and this is the plain kernel h^2 S).
             cov = np.empty((d, d))
             _jitter_covariance(values, np.ascontiguousarray(S, dtype=float), h, absolute,
                                relative, cov)
             return add_correlated_normals(values, lower_factor(cov), rng)
         # Version 0.1: the kernel jitter and the floor jitter drawn separately.
-        absolute, relative = self._floors(d)
         floor = np.maximum(absolute, relative * np.abs(values.mean(axis=0)))
         jitter = h * (rng.standard_normal((n, d)) @ lower_factor(S).T)
         extra = np.sqrt(np.maximum(floor ** 2 - (h * np.sqrt(np.maximum(np.diag(S), 0.0))) ** 2,
