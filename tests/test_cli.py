@@ -103,3 +103,48 @@ def test_bad_observer_options(argv, needle, capsys):
     assert main(["run", *argv]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and needle in err
+
+
+@pytest.mark.parametrize("road,flags", [
+    ("dry->wet@0.5s", ["--surface", "dry", "--switch-to", "wet", "--switch-at", "0.5"]),
+    ("dry->wet@9m", ["--surface", "dry", "--switch-to", "wet", "--switch-at-distance", "9"]),
+])
+def test_surface_grammar_equals_the_old_flags(road, flags, capsys):
+    common = ["run", "--controller", "csp", "--speed", "6", "--seed", "2", "--json"]
+    assert main([*common, "--surface", road]) == 0
+    grammar = json.loads(capsys.readouterr().out)
+    assert main([*common, *flags]) == 0
+    old = json.loads(capsys.readouterr().out)
+    for timing in ("controller_step_us_median", "controller_step_us_p99"):
+        grammar.pop(timing), old.pop(timing)
+    assert grammar == old and grammar["surface"] == road
+
+
+def test_surface_takes_a_chain(capsys):
+    assert main(["run", "--surface", "dry->wet@0.3s->snow@0.6s", "--speed", "8", "--json"]) == 0
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["surface"] == "dry->wet@0.3s->snow@0.6s" and obj["stopped"]
+
+
+BAD_ROADS = ["ice", "dry->wet", "dry->wet@1s->snow@20m", "dry->wet@2s->snow@1s", "dry->wet@-1s",
+             "5,1.4,0,-1", "dry->wet@xm"]
+
+
+@pytest.mark.parametrize("road", BAD_ROADS)
+def test_command_line_and_campaign_reject_a_road_alike(road, tmp_path, capsys):
+    from dcee_abs.errors import InputError
+    from dcee_abs.experiments.sweep import load_campaign
+    from dcee_abs.road import parse_road
+    with pytest.raises(InputError) as err:
+        parse_road(road)
+    message = str(err.value)
+    assert main(["run", "--surface", road]) == 2
+    assert message in capsys.readouterr().err
+    path = tmp_path / "c.toml"
+    path.write_text(f'controllers = ["oracle"]\nsurfaces = [{json.dumps(road)}]\n'
+                    'speeds = [5.0]\nseeds = [0]\n')
+    with pytest.raises(InputError) as camp:
+        load_campaign(path)
+    assert message in str(camp.value)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "o")]) == 2
+    assert message in capsys.readouterr().err

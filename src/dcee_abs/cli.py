@@ -15,7 +15,7 @@ import sys
 from . import __version__
 from .control import CONTROLLERS, make_controller
 from .errors import InputError
-from .road import DistanceSwitchRoad, TimeSwitchRoad, UniformRoad, parse_surface
+from .road import DistanceSwitchRoad, TimeSwitchRoad, parse_road, parse_surface
 
 #: Particles of ``--observer rpf`` unless ``--particles`` says otherwise.
 DEFAULT_PARTICLES = 1000
@@ -103,9 +103,13 @@ def _build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="one straight-line braking manoeuvre")
     run.add_argument("--controller", default="oracle",
                      help=f"brake controller: {', '.join(sorted(CONTROLLERS))} (default oracle)")
-    run.add_argument("--surface", default="dry",
-                     help="dry, wet, snow or B,C,D,E (default dry)")
-    run.add_argument("--switch-to", metavar="SURF", help="surface the road changes to")
+    run.add_argument("--surface", metavar="ROAD", default="dry",
+                     help="the road: dry, wet, snow, B,C,D,E, or changes such as "
+                          "dry->wet@0.5s (time), dry->wet@9m (distance), "
+                          "dry->wet@0.5s->snow@1.5s (default dry)")
+    run.add_argument("--switch-to", metavar="SURF",
+                     help="shorthand: the surface the road changes to (with --switch-at or "
+                          "--switch-at-distance)")
     when = run.add_mutually_exclusive_group()
     when.add_argument("--switch-at", metavar="SECONDS", type=_nonnegative_float("switch time"),
                       help="time of the change [s]")
@@ -143,12 +147,14 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def _road_from_args(args):
-    first = parse_surface(args.surface)
     if args.switch_to is None:
         if args.switch_at is not None or args.switch_at_distance is not None:
             raise InputError("--switch-at/--switch-at-distance need --switch-to SURF")
-        return UniformRoad(first)
-    second = parse_surface(args.switch_to)
+        return parse_road(args.surface)
+    if "->" in args.surface:
+        raise InputError(f"--switch-to goes with one --surface, not the road {args.surface!r}: "
+                         "write the whole road in --surface")
+    first, second = parse_surface(args.surface), parse_surface(args.switch_to)
     if args.switch_at is not None:
         return TimeSwitchRoad(first, second, args.switch_at)
     if args.switch_at_distance is not None:

@@ -20,7 +20,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .errors import InputError
-from .road.schedule import DistanceSwitchRoad, Road, TimeSwitchRoad, UniformRoad
+from .road.schedule import ChangingRoad, Road
 from .vehicle.params import VehicleParams
 
 #: Front slip magnitude above which a wheel counts as locked [-].
@@ -64,34 +64,32 @@ class BrakingBound:
 def stopping_bound(road: Road, v0: float, v_stop: float, vehicle: VehicleParams) -> BrakingBound:
     """Shortest stop from ``v0`` to ``v_stop`` [m/s] on ``road``, piecewise exact.
 
-    Uniform roads and the built-in time and distance switches are solved in
-    closed form; any other road is integrated with 0.1 ms steps of constant
-    deceleration.
+    The roads of :mod:`~dcee_abs.road.schedule` (one surface, changes in time or
+    in distance) are solved in closed form, segment by segment (for a change in
+    distance, the front axle's surface sets the bound); any other road is
+    integrated with 0.1 ms steps of constant deceleration.
     """
     if v0 <= v_stop:
         return BrakingBound(0.0, 0.0)
-    if isinstance(road, UniformRoad):
-        a = decel_bound(road.surface.peak_friction, vehicle)
-        return BrakingBound((v0 ** 2 - v_stop ** 2) / (2 * a), (v0 - v_stop) / a)
-    if isinstance(road, TimeSwitchRoad):
-        a1 = decel_bound(road.before.peak_friction, vehicle)
-        a2 = decel_bound(road.after.peak_friction, vehicle)
-        ts = road.t_switch
-        if v0 - a1 * ts <= v_stop:
-            return BrakingBound((v0 ** 2 - v_stop ** 2) / (2 * a1), (v0 - v_stop) / a1)
-        v1 = v0 - a1 * ts
-        return BrakingBound(v0 * ts - 0.5 * a1 * ts ** 2 + (v1 ** 2 - v_stop ** 2) / (2 * a2),
-                            ts + (v1 - v_stop) / a2)
-    if isinstance(road, DistanceSwitchRoad):
-        a1 = decel_bound(road.before.peak_friction, vehicle)
-        a2 = decel_bound(road.after.peak_friction, vehicle)
-        xs = road.x_switch
-        if (v0 ** 2 - v_stop ** 2) / (2 * a1) <= xs:
-            return BrakingBound((v0 ** 2 - v_stop ** 2) / (2 * a1), (v0 - v_stop) / a1)
-        v1 = math.sqrt(v0 ** 2 - 2 * a1 * xs)
-        return BrakingBound(xs + (v1 ** 2 - v_stop ** 2) / (2 * a2),
-                            (v0 - v1) / a1 + (v1 - v_stop) / a2)
-    return _integrated_bound(road, v0, v_stop, vehicle)
+    if not isinstance(road, ChangingRoad):
+        return _integrated_bound(road, v0, v_stop, vehicle)
+    t = x = 0.0
+    v = v0
+    in_time = road.unit == "s"
+    ends = (*road.changes, math.inf)
+    for surface, end in zip(road.surfaces, ends):
+        a = decel_bound(surface.peak_friction, vehicle)
+        if in_time:
+            if v - a * (end - t) <= v_stop:            # stops on this segment
+                return BrakingBound(x + (v ** 2 - v_stop ** 2) / (2 * a), t + (v - v_stop) / a)
+            span = end - t
+            x, v, t = x + (v * span - 0.5 * a * span ** 2), v - a * span, end
+        else:
+            if (v ** 2 - v_stop ** 2) / (2 * a) <= end - x:
+                return BrakingBound(x + (v ** 2 - v_stop ** 2) / (2 * a), t + (v - v_stop) / a)
+            v_end = math.sqrt(v ** 2 - 2 * a * (end - x))
+            x, v, t = end, v_end, t + (v - v_end) / a
+    raise AssertionError("unreachable: the last segment has no end")
 
 
 def _integrated_bound(road, v0, v_stop, vehicle, h=1e-4, t_max=600.0):

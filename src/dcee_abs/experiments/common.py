@@ -23,17 +23,6 @@ def run_parallel(fn, jobs, workers):
     return results, time.time() - t0
 
 
-def road_by_name(name: str):
-    """A surface name, or one of the two changing roads of the DCEE issue:
-    ``"dry->wet@0.5s"`` (in time) and ``"dry->wet@9m"`` (in distance)."""
-    from .. import DRY, WET, DistanceSwitchRoad, TimeSwitchRoad
-    if name == "dry->wet@0.5s":
-        return TimeSwitchRoad(DRY, WET, 0.5)
-    if name == "dry->wet@9m":
-        return DistanceSwitchRoad(DRY, WET, 9.0)
-    return name
-
-
 def table(header, rows) -> str:
     """A Markdown table."""
     out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]

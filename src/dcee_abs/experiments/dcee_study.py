@@ -22,7 +22,8 @@ import numpy as np
 from .. import simulate
 from ..control.dcee import DCEEController
 from ..metrics import friction_tracking_error
-from .common import road_by_name, run_parallel, table, write_lines
+from ..road import parse_road
+from .common import run_parallel, table, write_lines
 
 MPH = 0.44704
 PAPER_STOP_TIME = 2.274
@@ -50,7 +51,7 @@ VARIANTS = {
 
 def _one(job):
     settings, surface, v0, seed = job
-    r = simulate(DCEEController(**dict(settings)), road_by_name(surface), v0, seed=seed)
+    r = simulate(DCEEController(**dict(settings)), parse_road(surface), v0, seed=seed)
     m = r.metrics
     s = r.signals
     out = {"stop_time_s": m.stop_time_s, "stop_distance_m": m.stop_distance_m,

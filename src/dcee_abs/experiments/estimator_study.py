@@ -26,8 +26,9 @@ import sys
 
 import numpy as np
 
-from .. import DRY, WET, TimeSwitchRoad, make_controller, simulate
+from .. import make_controller, simulate
 from ..estimation import RegularizedParticleFilter
+from ..road import parse_road
 from .common import run_parallel, table, write_lines
 
 PAPER_STATE_ERROR = 0.005
@@ -35,14 +36,10 @@ PAPER_RECONVERGE_WITH = 0.1
 PAPER_RECONVERGE_WITHOUT = 1.5
 
 
-def _road(name):
-    return TimeSwitchRoad(DRY, WET, 0.5) if name == "dry->wet" else name
-
-
 def _one(job):
     kind, surface, n, seed, dither, trigger, t_max = job
     f = RegularizedParticleFilter(n=n, trigger=trigger)
-    r = simulate(make_controller("oracle", dither=dither), _road(surface), 20.0, seed=seed,
+    r = simulate(make_controller("oracle", dither=dither), parse_road(surface), 20.0, seed=seed,
                  observer=f, t_max=t_max)
     e = dict(r.estimator)
     if kind == "A":
@@ -82,7 +79,7 @@ def main(argv=None) -> int:
     for n in args.particles:
         for trigger in (("innovation", "peak-force", None) if n == 1000 else ("innovation",)):
             for seed in range(args.seeds):
-                jobs.append(("C", "dry->wet", n, seed, 0.05, trigger, None))
+                jobs.append(("C", "dry->wet@0.5s", n, seed, 0.05, trigger, None))
     pairs, wall = run_parallel(_one, jobs, args.workers)
     results = [res for _, res in pairs]
 

@@ -26,7 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import DRY, WET, TimeSwitchRoad, make_controller, simulate
+from .. import make_controller, simulate
+from ..road import parse_road
 from ..io import atomic_path, save_figure
 from ..metrics import STATE_ERROR_STEP, friction_tracking_error
 from . import figures
@@ -62,11 +63,7 @@ class Plan:
 
 def _run(job):
     kind, controller, road, v0, seed, settings = job
-    if road == "switch":
-        road_obj = TimeSwitchRoad(DRY, WET, settings.pop("t_switch"))
-    else:
-        road_obj = road
-    return simulate(make_controller(controller, **settings), road_obj, v0, seed=seed)
+    return simulate(make_controller(controller, **settings), parse_road(road), v0, seed=seed)
 
 
 def _jobs(plan: Plan):
@@ -76,8 +73,8 @@ def _jobs(plan: Plan):
             for s in SURFACES:
                 jobs.append(("main", c, s, plan.v0, seed, {}))
         for retro in (True, False):
-            jobs.append(("switch", "dcee", "switch", plan.v0, seed,
-                         {"t_switch": plan.t_switch, "retrogressive": retro}))
+            jobs.append(("switch", "dcee", f"dry->wet@{plan.t_switch!r}s", plan.v0, seed,
+                         {"retrogressive": retro}))
     for mph in plan.sweep_mph:
         jobs.append(("sweep", "dcee", "dry", mph * MPH, 0, {}))
     return jobs

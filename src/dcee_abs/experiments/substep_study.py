@@ -31,7 +31,8 @@ import numpy as np
 from .. import simulate
 from ..control.dcee import DCEEController
 from ..estimation.model import DoubleCornerModel
-from .common import road_by_name, run_parallel, table, write_lines
+from ..road import parse_road
+from .common import run_parallel, table, write_lines
 
 SPEEDS = (20.0, 10.0, 5.0, 3.0, 2.0, 1.5, 1.0, 0.8, 0.6)
 RATIOS = (1.0, 2.0)
@@ -84,7 +85,7 @@ def _clouds(job):
 
 def _closed_loop(job):
     rule, surface, seed = job
-    r = simulate(DCEEController(**dict(RULES)[rule]), road_by_name(surface), 20.0, seed=seed)
+    r = simulate(DCEEController(**dict(RULES)[rule]), parse_road(surface), 20.0, seed=seed)
     m = r.metrics
     return {"distance": m.stop_distance_m, "ratio": m.distance_ratio, "lock": m.wheel_lock_s,
             "p99": m.controller_step_us_p99, "median": m.controller_step_us_median,

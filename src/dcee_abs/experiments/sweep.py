@@ -12,8 +12,10 @@ Campaign file (all top-level keys; ``docs/campaign.example.toml`` is a full exam
     [settings.dcee]                       # optional: keyword settings per controller
     particles = 1000
 
-A surface is a preset, ``B,C,D,E``, or a change ``A->B@Ts`` (in time, seconds) or
-``A->B@Xm`` (in distance travelled by the front axle, metres).
+A surface is any road of the road grammar (:mod:`dcee_abs.road.grammar`): a
+preset, ``B,C,D,E``, a change ``A->B@Ts`` (in time, seconds) or ``A->B@Xm`` (in
+distance travelled by the front axle, metres), or a chain such as
+``dry->wet@0.5s->snow@1.5s``; the same validator as ``dcee-abs run --surface``.
 
 Seeds: the cell with seed ``s`` runs with ``numpy.random.SeedSequence(s)``, which
 :func:`~dcee_abs.simulate` spawns into its sensor, estimator and controller
@@ -47,24 +49,9 @@ import numpy as np
 from ..control import CONTROLLERS, make_controller
 from ..errors import InputError
 from ..io import atomic_path
-from ..road import DistanceSwitchRoad, TimeSwitchRoad, parse_surface
+from ..road import parse_road
 
 KEYS = {"controllers", "surfaces", "speeds", "seeds", "t_max", "timeseries", "settings"}
-_SWITCH = re.compile(r"^\s*(?P<a>[^>]+?)\s*->\s*(?P<b>[^@]+?)\s*@\s*(?P<x>[-+0-9.eE]+)\s*"
-                     r"(?P<unit>s|m)\s*$")
-
-
-def parse_road(text: str):
-    """A road from ``dry``, ``B,C,D,E``, ``A->B@Ts`` or ``A->B@Xm``."""
-    m = _SWITCH.match(text)
-    if not m:
-        return parse_surface(text)
-    a, b = parse_surface(m["a"]), parse_surface(m["b"])
-    try:
-        x = float(m["x"])
-    except ValueError:
-        raise InputError(f"surface {text!r}: {m['x']!r} is not a number") from None
-    return TimeSwitchRoad(a, b, x) if m["unit"] == "s" else DistanceSwitchRoad(a, b, x)
 
 
 @dataclass(frozen=True)

@@ -1,11 +1,12 @@
-"""Road and tyre: the Magic Formula, surfaces and road schedules."""
+"""Road and tyre: the Magic Formula, surfaces, road schedules and the road grammar."""
 
-from .schedule import DistanceSwitchRoad, Road, TimeSwitchRoad, UniformRoad, as_road
-from .surfaces import DRY, PRESETS, SNOW, WET, Surface, parse_surface
+from .grammar import parse_road, parse_surface
+from .schedule import ChangingRoad, DistanceSwitchRoad, Road, TimeSwitchRoad, UniformRoad, as_road
+from .surfaces import DRY, PRESETS, SNOW, WET, Surface
 from .tyre import U_FLOOR, braking_slip, magic_formula, magic_formula_slope, slip_ratio
 
 __all__ = [
-    "DRY", "WET", "SNOW", "PRESETS", "Surface", "parse_surface",
-    "Road", "UniformRoad", "TimeSwitchRoad", "DistanceSwitchRoad", "as_road",
+    "DRY", "WET", "SNOW", "PRESETS", "Surface", "parse_surface", "parse_road",
+    "Road", "ChangingRoad", "UniformRoad", "TimeSwitchRoad", "DistanceSwitchRoad", "as_road",
     "magic_formula", "magic_formula_slope", "slip_ratio", "braking_slip", "U_FLOOR",
 ]

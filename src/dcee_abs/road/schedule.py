@@ -1,13 +1,20 @@
 """Road schedules: which surface each axle is on, in time or in distance.
 
-A road has one verb, :meth:`surfaces_at`, that returns the surface under the
-front and the rear axle.  The three roads here also describe themselves as
-numbers (``table()``) so that the compiled plant can look the surface up at
-every integration stage without calling back into Python; a road of your own
-needs only :meth:`surfaces_at`.  Road coordinates are metres travelled from the front
-axle's starting point, so at the start the front axle is at 0 and the rear at
-``-L``; with a change in distance the front axle meets the new surface first and
-the rear one a wheelbase later.
+A road has one verb, :meth:`Road.surfaces_at`, that returns the surface under
+the front and the rear axle.  The roads here also describe themselves as
+numbers (:meth:`ChangingRoad.table`) so that the compiled plant can look the
+surface up at every integration stage without calling back into Python; a road
+of your own needs only :meth:`~Road.surfaces_at`.
+
+Road coordinates are metres travelled from the front axle's starting point, so
+at the start the front axle is at 0 and the rear at ``-L``; with a change in
+distance the front axle meets the new surface first and the rear one a
+wheelbase later.  A change in time comes under both axles at once.
+
+The text form of every road here (``dry``, ``B,C,D,E``, ``dry->wet@0.5s``,
+``dry->wet@9m``, ``dry->wet@0.5s->snow@1.5s``) is read by
+:func:`dcee_abs.road.grammar.parse_road`, and a road's :attr:`name` is that
+text.
 """
 
 from __future__ import annotations
@@ -29,21 +36,97 @@ class Road(Protocol):
         positions ``x_front``, ``x_rear`` [m]."""
         ...
 
-    def surface_sequence(self) -> tuple[Surface, ...]:
-        """Every surface the road holds, in order."""
-        ...
 
-
-def _coefficients(surface: Surface) -> np.ndarray:
-    return np.array(surface.coefficients, dtype=float)
-
-
-#: Kinds of :meth:`table`: one surface, a switch in time, a switch in road position.
-UNIFORM, TIME_SWITCH, DISTANCE_SWITCH = 0, 1, 2
+#: Kinds of :meth:`ChangingRoad.table`: changes in time [s] or in road position [m].
+IN_TIME, IN_DISTANCE = 0, 1
+#: Units of a change as the grammar writes them.
+UNITS = {"s": IN_TIME, "m": IN_DISTANCE}
 
 
 @dataclass(frozen=True)
-class UniformRoad:
+class ChangingRoad:
+    """Surfaces one after another, each change at a time or at a road position.
+
+    Parameters
+    ----------
+    surfaces : tuple of Surface
+        The surfaces in the order the car meets them (one or more).
+    changes : tuple of float
+        Where each next surface begins: one value fewer than ``surfaces``,
+        increasing, each ``>= 0``; seconds from the start of braking
+        (``unit="s"``) or metres of road from the front axle's start
+        (``unit="m"``).
+    unit : {"s", "m"}
+        Whether the changes are in time (both axles at once) or in distance
+        (each axle as it passes).
+    """
+
+    surfaces: tuple[Surface, ...]
+    changes: tuple[float, ...] = ()
+    unit: str = "s"
+
+    def __post_init__(self):
+        surfaces = tuple(self.surfaces)
+        changes = tuple(float(c) for c in self.changes)
+        if not surfaces or not all(isinstance(s, Surface) for s in surfaces):
+            raise InputError(f"a road needs one or more surfaces, got {self.surfaces!r}")
+        if self.unit not in UNITS:
+            raise InputError(f"change unit {self.unit!r} must be 's' (time) or 'm' (distance)")
+        if len(changes) != len(surfaces) - 1:
+            raise InputError(f"{len(surfaces)} surfaces need {len(surfaces) - 1} changes, "
+                             f"got {len(changes)}")
+        what = "switch time" if self.unit == "s" else "switch distance"
+        for c in changes:
+            if not (c >= 0 and np.isfinite(c)):
+                raise InputError(f"{what} {c!r} {self.unit} must be a finite number >= 0")
+        for a, b in zip(changes, changes[1:]):
+            if not b > a:
+                raise InputError(f"changes must come one after another: {b:g}{self.unit} "
+                                 f"after {a:g}{self.unit}")
+        object.__setattr__(self, "surfaces", surfaces)
+        object.__setattr__(self, "changes", changes)
+
+    def _index(self, q: float) -> int:
+        i = 0
+        for c in self.changes:
+            if q >= c:
+                i += 1
+        return i
+
+    def surfaces_at(self, t, x_front, x_rear):
+        if self.unit == "s":
+            s = self.surfaces[self._index(t)]
+            return s, s
+        return self.surfaces[self._index(x_front)], self.surfaces[self._index(x_rear)]
+
+    def surface_sequence(self) -> tuple[Surface, ...]:
+        """Every surface of the road, in the order the car meets them."""
+        return self.surfaces
+
+    def table(self) -> tuple[int, np.ndarray, np.ndarray]:
+        """The road as numbers for the compiled plant.
+
+        Returns
+        -------
+        (kind, changes, coefficients)
+            :data:`IN_TIME` or :data:`IN_DISTANCE`; the changes ``(k,)`` [s or m];
+            ``B, C, D, E`` of each surface ``(k + 1, 4)``.  A road without
+            ``table`` is read through :meth:`surfaces_at` at every integration
+            stage instead.
+        """
+        return (UNITS[self.unit], np.array(self.changes, dtype=float).reshape(-1),
+                np.array([s.coefficients for s in self.surfaces], dtype=float))
+
+    @property
+    def name(self) -> str:
+        """The road in the grammar of :func:`~dcee_abs.road.grammar.parse_road`."""
+        parts = [self.surfaces[0].name]
+        for s, c in zip(self.surfaces[1:], self.changes):
+            parts.append(f"{s.name}@{c:g}{self.unit}")
+        return "->".join(parts)
+
+
+class UniformRoad(ChangingRoad):
     """One surface everywhere, all the time.
 
     Parameters
@@ -51,60 +134,35 @@ class UniformRoad:
     surface : Surface
     """
 
-    surface: Surface
-
-    def surfaces_at(self, t, x_front, x_rear):
-        return self.surface, self.surface
-
-    def surface_sequence(self):
-        return (self.surface,)
-
-    def table(self):
-        """The road as numbers for the compiled plant: ``(kind, threshold, before, after)``
-        (``B, C, D, E`` arrays).  A road without ``table`` is read through
-        :meth:`surfaces_at` at every integration stage instead."""
-        c = _coefficients(self.surface)
-        return UNIFORM, 0.0, c, c
+    def __init__(self, surface: Surface):
+        super().__init__((surface,), (), "s")
 
     @property
-    def name(self) -> str:
-        return self.surface.name
+    def surface(self) -> Surface:
+        return self.surfaces[0]
+
+    def __repr__(self):
+        return f"UniformRoad({self.surface!r})"
 
 
-@dataclass(frozen=True)
-class TimeSwitchRoad:
+class TimeSwitchRoad(ChangingRoad):
     """Surface ``before`` until time ``t_switch`` [s], then ``after``, under both axles.
 
     This is the paper's changing road (dry to wet at 0.5 s).
     """
 
-    before: Surface
-    after: Surface
-    t_switch: float
+    def __init__(self, before: Surface, after: Surface, t_switch: float):
+        super().__init__((before, after), (t_switch,), "s")
 
-    def __post_init__(self):
-        if not self.t_switch >= 0:
-            raise InputError(f"switch time {self.t_switch!r} s must be >= 0")
+    before = property(lambda self: self.surfaces[0])
+    after = property(lambda self: self.surfaces[1])
+    t_switch = property(lambda self: self.changes[0])
 
-    def surfaces_at(self, t, x_front, x_rear):
-        s = self.after if t >= self.t_switch else self.before
-        return s, s
-
-    def surface_sequence(self):
-        return (self.before, self.after)
-
-    def table(self):
-        """See :meth:`UniformRoad.table`; the threshold is the switch time [s]."""
-        return (TIME_SWITCH, float(self.t_switch), _coefficients(self.before),
-                _coefficients(self.after))
-
-    @property
-    def name(self) -> str:
-        return f"{self.before.name}->{self.after.name}@{self.t_switch:g}s"
+    def __repr__(self):
+        return f"TimeSwitchRoad({self.before!r}, {self.after!r}, {self.t_switch!r})"
 
 
-@dataclass(frozen=True)
-class DistanceSwitchRoad:
+class DistanceSwitchRoad(ChangingRoad):
     """Surface ``before`` up to road position ``x_switch`` [m], ``after`` beyond it.
 
     ``x_switch`` is measured from the front axle's starting point: the front axle
@@ -112,40 +170,25 @@ class DistanceSwitchRoad:
     wheelbase later.
     """
 
-    before: Surface
-    after: Surface
-    x_switch: float
+    def __init__(self, before: Surface, after: Surface, x_switch: float):
+        super().__init__((before, after), (x_switch,), "m")
 
-    def __post_init__(self):
-        if not self.x_switch >= 0:
-            raise InputError(f"switch distance {self.x_switch!r} m must be >= 0")
+    before = property(lambda self: self.surfaces[0])
+    after = property(lambda self: self.surfaces[1])
+    x_switch = property(lambda self: self.changes[0])
 
-    def surfaces_at(self, t, x_front, x_rear):
-        front = self.after if x_front >= self.x_switch else self.before
-        rear = self.after if x_rear >= self.x_switch else self.before
-        return front, rear
-
-    def surface_sequence(self):
-        return (self.before, self.after)
-
-    def table(self):
-        """See :meth:`UniformRoad.table`; the threshold is the road position [m]."""
-        return (DISTANCE_SWITCH, float(self.x_switch), _coefficients(self.before),
-                _coefficients(self.after))
-
-    @property
-    def name(self) -> str:
-        return f"{self.before.name}->{self.after.name}@{self.x_switch:g}m"
+    def __repr__(self):
+        return f"DistanceSwitchRoad({self.before!r}, {self.after!r}, {self.x_switch!r})"
 
 
 def as_road(road) -> Road:
-    """A :class:`Road` from a road, a :class:`Surface` or a surface string."""
+    """A :class:`Road` from a road, a :class:`Surface` or a road string (the grammar
+    of :func:`~dcee_abs.road.grammar.parse_road`)."""
     if isinstance(road, str):
-        from .surfaces import parse_surface
-        return UniformRoad(parse_surface(road))
+        from .grammar import parse_road
+        return parse_road(road)
     if isinstance(road, Surface):
         return UniformRoad(road)
     if hasattr(road, "surfaces_at"):
         return road
     raise InputError(f"not a road or surface: {road!r}")
-

@@ -1,7 +1,8 @@
 """Road surfaces: Magic Formula coefficient sets, the paper's presets, parsing.
 
 A :class:`Surface` is four Magic Formula coefficients (eq. 8) with a name.  The
-presets are the paper's Table 2.  Users bring their own as ``"B,C,D,E"``.
+presets are the paper's Table 2.  Users bring their own as ``"B,C,D,E"``
+(read by :func:`dcee_abs.road.grammar.parse_surface`).
 
 Physical range (checked on construction; an :class:`~dcee_abs.errors.InputError`
 names the bad value):
@@ -114,24 +115,3 @@ WET = Surface(10.695, 1.4, 0.8, -3.5, "wet")
 SNOW = Surface(20.0, 1.5354, 0.3, 0.8525, "snow")
 
 PRESETS: dict[str, Surface] = {s.name: s for s in (DRY, WET, SNOW)}
-
-
-def parse_surface(text: str) -> Surface:
-    """A surface from a preset name (``dry``, ``wet``, ``snow``) or ``"B,C,D,E"``.
-
-    Raises
-    ------
-    InputError
-        For an unknown name, a malformed list or non-physical coefficients.
-    """
-    key = text.strip().lower()
-    if key in PRESETS:
-        return PRESETS[key]
-    parts = [p.strip() for p in key.split(",")]
-    if len(parts) != 4:
-        raise InputError(f"unknown surface {text!r}: use dry, wet, snow or B,C,D,E")
-    try:
-        values = [float(p) for p in parts]
-    except ValueError:
-        raise InputError(f"surface {text!r} is not four numbers B,C,D,E") from None
-    return Surface(*values)

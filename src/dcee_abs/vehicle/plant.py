@@ -52,7 +52,7 @@ from numba import njit
 
 from ..numerics import STRICT
 
-from ..road.schedule import DISTANCE_SWITCH, TIME_SWITCH, UNIFORM, Road
+from ..road.schedule import IN_DISTANCE, IN_TIME, Road
 from ..road.tyre import U_FLOOR, magic_formula_and_slope, slip
 from .brake import brake
 from .params import VehicleParams
@@ -154,10 +154,11 @@ class SevenDofPlant:
         self._p = _pack(v, self._M_inv, self._x, self._N0, self._k, self._c, u_floor)
         table = getattr(road, "table", None)
         self._table = table() if callable(table) else None
-        if self._table is not None and self._table[0] not in (UNIFORM, TIME_SWITCH,
-                                                               DISTANCE_SWITCH):
-            raise ValueError(f"road table kind {self._table[0]!r} is not one of "
-                             f"{UNIFORM}, {TIME_SWITCH}, {DISTANCE_SWITCH}")
+        if self._table is not None:
+            kind, changes, coefficients = self._table
+            if kind not in (IN_TIME, IN_DISTANCE) or coefficients.shape != (changes.size + 1, 4):
+                raise ValueError(f"road table ({kind!r}, {changes.shape}, {coefficients.shape}) "
+                                 f"is not (kind in {IN_TIME}, {IN_DISTANCE}; (k,); (k + 1, 4))")
 
     # ------------------------------------------------------------------ state
     def initial_state(self, v0: float) -> np.ndarray:
@@ -221,9 +222,9 @@ class SevenDofPlant:
         n = max(1, math.ceil(dt / self.substep - 1e-9))
         s = np.array(s, dtype=float)
         if self._table is not None:
-            kind, threshold, before, after = self._table
-            return _rk4(s, float(u), float(t), float(dt), n, self._p, kind, threshold,
-                        before, after)
+            kind, changes, coefficients = self._table
+            return _rk4(s, float(u), float(t), float(dt), n, self._p, kind, changes,
+                        coefficients)
         # A road the kernel cannot read: the same RK4, stage surfaces looked up here.
         h = dt / n
         ds = np.empty((4, N_STATES))
@@ -337,24 +338,32 @@ def _derivative(s, u, coeffs, p, ds, aux):
 
 
 @njit(**STRICT)
-def _stage_coeffs(coeffs, t, X, phi, p, kind, threshold, before, after):
-    """Surface under each wheel at a stage, from a road's ``table()``."""
-    if kind == UNIFORM:
-        front = rear = False
-    elif kind == TIME_SWITCH:
-        front = rear = t >= threshold
-    else:
-        a, b = p[_CX], p[_CX + 2]
-        c = math.cos(phi)
-        front = X + a * c - a >= threshold
-        rear = X + b * c - a >= threshold
-    for i in range(4):
-        coeffs[0, i] = coeffs[1, i] = after[i] if front else before[i]
-        coeffs[2, i] = coeffs[3, i] = after[i] if rear else before[i]
+def _surface_index(q, changes):
+    """Which surface of a road table is at ``q`` [s or m]: the changes passed."""
+    i = 0
+    for c in changes:
+        if q >= c:
+            i += 1
+    return i
 
 
 @njit(**STRICT)
-def _rk4(s, u, t, dt, n, p, kind, threshold, before, after):
+def _stage_coeffs(coeffs, t, X, phi, p, kind, changes, table):
+    """Surface under each wheel at a stage, from a road's ``table()``."""
+    if kind == IN_TIME:
+        front = rear = _surface_index(t, changes)
+    else:
+        a, b = p[_CX], p[_CX + 2]
+        c = math.cos(phi)
+        front = _surface_index(X + a * c - a, changes)
+        rear = _surface_index(X + b * c - a, changes)
+    for i in range(4):
+        coeffs[0, i] = coeffs[1, i] = table[front, i]
+        coeffs[2, i] = coeffs[3, i] = table[rear, i]
+
+
+@njit(**STRICT)
+def _rk4(s, u, t, dt, n, p, kind, changes, table):
     """``n`` RK4 sub-steps over ``dt`` with the road of a road table."""
     h = dt / n
     N = s.size
@@ -364,19 +373,19 @@ def _rk4(s, u, t, dt, n, p, kind, threshold, before, after):
     aux = np.empty((6, 4))
     for i in range(n):
         ti = t + i * h
-        _stage_coeffs(coeffs, ti, s[0], s[2], p, kind, threshold, before, after)
+        _stage_coeffs(coeffs, ti, s[0], s[2], p, kind, changes, table)
         _derivative(s, u, coeffs, p, k1, aux)
         for j in range(N):
             x[j] = s[j] + 0.5 * h * k1[j]
-        _stage_coeffs(coeffs, ti + 0.5 * h, x[0], x[2], p, kind, threshold, before, after)
+        _stage_coeffs(coeffs, ti + 0.5 * h, x[0], x[2], p, kind, changes, table)
         _derivative(x, u, coeffs, p, k2, aux)
         for j in range(N):
             x[j] = s[j] + 0.5 * h * k2[j]
-        _stage_coeffs(coeffs, ti + 0.5 * h, x[0], x[2], p, kind, threshold, before, after)
+        _stage_coeffs(coeffs, ti + 0.5 * h, x[0], x[2], p, kind, changes, table)
         _derivative(x, u, coeffs, p, k3, aux)
         for j in range(N):
             x[j] = s[j] + h * k3[j]
-        _stage_coeffs(coeffs, ti + h, x[0], x[2], p, kind, threshold, before, after)
+        _stage_coeffs(coeffs, ti + h, x[0], x[2], p, kind, changes, table)
         _derivative(x, u, coeffs, p, k4, aux)
         w = h / 6.0
         s2 = np.empty(N)
