@@ -21,6 +21,7 @@ import numpy as np
 
 from .errors import InputError
 from .road.schedule import ChangingRoad, Road
+from .vehicle._kernels import force_with_load_transfer
 from .vehicle.params import VehicleParams
 
 #: Front slip magnitude above which a wheel counts as locked [-].
@@ -39,10 +40,12 @@ def decel_bound(mu_peak: float, vehicle: VehicleParams) -> float:
     vehicle : VehicleParams
     """
     v = vehicle
-    denominator = 1.0 - mu_peak * v.h / v.L
-    if denominator <= 0:
+    if not mu_peak * v.h < v.L:
         raise InputError(f"peak friction {mu_peak:g} would tip the car over (mu h / L >= 1)")
-    return mu_peak * v.g * ((v.x_G - v.b) / v.L) / denominator
+    # The front axle alone at -mu_peak, its load transferred (vehicle._kernels).
+    F_X = force_with_load_transfer(-mu_peak, 0.0, v.m * v.g, v.lever_front, v.lever_rear,
+                                   v.L, v.h)
+    return -F_X / v.m
 
 
 @dataclass(frozen=True)

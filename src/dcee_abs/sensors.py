@@ -10,10 +10,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .paper import SENSOR_NOISE_VARIANCE
+
 from .vehicle.plant import StateIndex
 
 #: Measurement noise variances of [U, omega_f, omega_r] (the paper's values).
-PAPER_NOISE_VARIANCE = (0.2, 0.5, 0.5)
+PAPER_NOISE_VARIANCE = SENSOR_NOISE_VARIANCE
 
 
 @dataclass(frozen=True)

@@ -106,7 +106,7 @@ def _reference_terms(F, F_star, sigma_f):
 
 
 def test_compiled_dual_terms_match_the_plain_formula():
-    from dcee_abs.control.dcee import dual_terms
+    from dcee_abs.control._kernels import dual_terms
     rng = np.random.default_rng(4)
     F = rng.normal(3000.0, 400.0, (7, 40))
     F_star = F + rng.normal(600.0, 150.0, (7, 40))

@@ -340,22 +340,21 @@ def test_model_per_particle_torque_equals_one_call_per_torque():
     assert np.array_equal(together[2:], model.predict(chi, 1500.0))
 
 
-def test_substep_rules_agree_on_the_stiffest_particle_and_converge():
-    """'particle' gives each particle its own count; the stiffest one's update is the
-    same as under 'stiffest', and both approach a fine-step reference."""
+def test_each_particle_takes_its_own_substeps_and_converges():
+    """A stiff particle takes many sub-steps and a soft one few; each is predicted as if
+    it were alone, and both approach a fine-step reference."""
     stiff = [1.0, 0.8 / VEH.R, 1.0 / VEH.R, 20.0, 1.6, 1.5, 0.5]        # needs many sub-steps
     soft = [1.0, 0.9 / VEH.R, 1.0 / VEH.R, 5.0, 1.3, 0.4, 0.5]          # needs few
     chi = np.array([stiff, soft])
     ref = DoubleCornerModel(VEH, substeps=400, max_substeps=400).predict(chi, 500.0)
     for ratio in (1.0, 2.0):
-        each = DoubleCornerModel(VEH, step_ratio=ratio).predict(chi, 500.0)
-        same = DoubleCornerModel(VEH, substep_rule="stiffest", step_ratio=ratio).predict(chi, 500.0)
-        assert np.array_equal(each[0], same[0])
-        assert not np.array_equal(each[1], same[1])
-        for x in (each, same):
-            assert np.all(np.abs(x[:, 1] - ref[:, 1]) * VEH.R < 0.03)     # m/s of wheel speed
-    with pytest.raises(ValueError, match="substep_rule"):
-        DoubleCornerModel(VEH, substep_rule="adaptive")
+        model = DoubleCornerModel(VEH, step_ratio=ratio)
+        counts = model.substep_counts(chi[:, 0], chi[:, 3], chi[:, 4], chi[:, 5])
+        assert counts[0] > 2 * counts[1]
+        both = model.predict(chi, 500.0)
+        assert np.array_equal(both[0], model.predict(chi[:1], 500.0)[0])
+        assert np.array_equal(both[1], model.predict(chi[1:], 500.0)[0])
+        assert np.all(np.abs(both[:, 1] - ref[:, 1]) * VEH.R < 0.03)     # m/s of wheel speed
 
 
 def test_step_ratio_scales_the_substep_count():
@@ -368,7 +367,6 @@ def test_step_ratio_scales_the_substep_count():
         want = np.clip(np.ceil(1e-3 / (np.where(U < 1.0, ratio, 1.0) * tau)), 1,
                        model.max_substeps)
         assert np.array_equal(model.substep_counts(U, B, C, D), want)
-        assert model.substeps_for(U, B, C, D) == want.max()
     everywhere = DoubleCornerModel(VEH, step_ratio=2.0, step_ratio_below=np.inf)
     assert np.array_equal(everywhere.substep_counts(U, B, C, D),
                           np.clip(np.ceil(1e-3 / (2.0 * tau)), 1, 40))
@@ -429,17 +427,16 @@ def test_mh_move_uses_the_given_current_target_and_rejects_disallowed():
     assert not acc.any()
 
 
-def test_two_draw_floor_jitter_is_the_previous_formula():
+def test_floor_jitter_is_one_gaussian_of_the_kernel_plus_the_floor():
+    """Eq. (20) with floors: covariance h^2 S + diag(max(floor^2 - h^2 S_jj, 0))."""
     S = _badly_scaled_covariance()
-    n, floor = 500, (0.0, 0.0, 0.0, 0.1, 0.01, 0.01, 0.1)
-    got = GaussianKernelRegulariser(floor=floor, joint_draw=False).regularise(
+    n, floor = 200_000, np.array([0.0, 0.0, 0.0, 0.1, 0.01, 0.01, 0.1])
+    got = GaussianKernelRegulariser(floor=tuple(floor)).regularise(
         np.zeros((n, 7)), S, np.random.default_rng(7))
-    rng = np.random.default_rng(7)
     h = bandwidth(n, 7)
-    jitter = h * (rng.standard_normal((n, 7)) @ lower_factor(S).T)
-    extra = np.sqrt(np.maximum(np.asarray(floor) ** 2 - (h * np.sqrt(np.diag(S))) ** 2, 0.0))
-    jitter += rng.standard_normal((n, 7)) * extra
-    assert np.array_equal(got, jitter)
+    want = h ** 2 * S + np.diag(np.maximum(floor ** 2 - h ** 2 * np.diag(S), 0.0))
+    sd = np.sqrt(np.diag(want))
+    assert np.allclose(np.cov(got.T) / np.outer(sd, sd), want / np.outer(sd, sd), atol=0.01)
 
 
 def test_compiled_search_matches_numpy_searchsorted():
@@ -471,18 +468,21 @@ def test_relative_floor_scales_with_the_mean_and_the_larger_floor_applies():
     assert sd[5] == pytest.approx(0.01, rel=0.02)
 
 
-def test_compiled_three_state_covariance_is_eq_22():
-    from dcee_abs.estimation.particles import weighted_mean_cov3
+def test_eq_22_kernel_on_a_column_view_is_the_covariance_of_the_copy():
+    from dcee_abs.estimation._kernels import weighted_mean_cov
     rng = np.random.default_rng(10)
-    v = rng.normal([20.0, 60.0, 68.0], [0.3, 2.0, 0.5], (500, 3))
+    full = rng.normal([20.0, 60.0, 68.0, 10, 1.5, 1, 0], [0.3, 2.0, 0.5, 1, 0.1, 0.1, 1], (500, 7))
     w = rng.random(500)
-    mean, cov = weighted_mean_cov3(v, w)
-    assert np.allclose(mean, (w / w.sum()) @ v, rtol=1e-13)
-    assert np.allclose(cov, weighted_covariance(v, w), rtol=1e-11, atol=1e-14)
+    mean, cov = weighted_mean_cov(full[:, :3], w)               # a strided view
+    assert np.allclose(mean, (w / w.sum()) @ full[:, :3], rtol=1e-13)
+    dev = full[:, :3] - mean
+    by_hand = 500 / 499 * (dev.T * w) @ dev / w.sum()
+    assert np.allclose(cov, by_hand, rtol=1e-11, atol=1e-14)
+    assert np.allclose(cov, weighted_covariance(np.ascontiguousarray(full[:, :3]), w), rtol=1e-13)
 
 
 def test_normalised_innovation_matches_the_plain_formula_and_skips_missing():
-    from dcee_abs.estimation.retrogressive import normalised_innovation
+    from dcee_abs.estimation._kernels import normalised_innovation
     rng = np.random.default_rng(11)
     v = rng.normal([20.0, 60.0, 68.0], [0.3, 2.0, 0.5], (400, 3))
     w = rng.random(400)

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from numba import njit
 
-from dcee_abs.numerics import KERNEL, atan, exp, refresh_kernel_cache, sincos
+from dcee_abs._kernels import atan, exp, sincos
+from dcee_abs.numerics import KERNEL, refresh_kernel_cache
 
 
 # Not cached: a cached copy would not notice a change in dcee_abs.numerics.

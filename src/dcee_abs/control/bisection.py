@@ -48,6 +48,7 @@ from __future__ import annotations
 
 from typing import ClassVar
 
+from ..road.tyre import U_FLOOR
 from .base import ControlContext, Measurement
 from .signals import LowPassFilter, SpeedConditioner
 from .slip_law import C_SLIP, slip_tracking_torque
@@ -175,4 +176,4 @@ class BisectionController:
         s = sc.kappa - kappa_ref
         sat = max(-1.0, min(1.0, s / self.phi))
         u = slip_tracking_torque(sc.kappa, kappa_ref, sc.U, -sc.decel, sc.Fx, v, self.c)
-        return u + v.I_w / v.R * max(sc.U, 0.5) * self.eta * sat
+        return u + v.I_w / v.R * max(sc.U, U_FLOOR) * self.eta * sat

@@ -29,13 +29,15 @@ from __future__ import annotations
 from typing import ClassVar
 
 import numpy as np
-from numba import njit
 
 from ..estimation import (DoubleCornerModel, GaussianKernelRegulariser, RegularizedParticleFilter,
                           StratifiedResampler)
-from ..estimation.model import advance, check_substep_settings, columns, front_force_and_peak
+from ..estimation.model import check_substep_settings
 from ..estimation.particles import COL
-from ..numerics import KERNEL, exp
+from ..paper import DCEE_M, DCEE_SIGMA_F
+from ..road._kernels import slip
+from ..road.tyre import U_FLOOR
+from . import _kernels as kernels
 from .base import ControlContext, Measurement
 
 #: Torque increments per control period [N m], the default action set (see docs/dcee.md).
@@ -85,21 +87,13 @@ class DCEEController:
         controller backs the torque off at once), which the innovation test
         misses.  Not before 0.1 s, nor within 0.1 s of a reset; off with
         retrogressive resampling.  None: off.
-    substep_rule : {"particle", "stiffest"}
-        The filter model's sub-step rule (see
-        :class:`~dcee_abs.estimation.DoubleCornerModel`).
-    joint_jitter : bool
-        The regulariser's one-draw jitter (see
-        :class:`~dcee_abs.estimation.GaussianKernelRegulariser`).
     step_ratio : float
         The filter model's longest sub-step in units of the wheel time constant
         below 1 m/s (see :class:`~dcee_abs.estimation.DoubleCornerModel`; 2 by
-        default, 1 in version 0.2).
+        default).
     step_ratio_below : float
         The speed under which ``step_ratio`` applies [m/s] (default 1; ``inf``:
-        at every speed).  With ``substep_rule="stiffest", joint_jitter=False,
-        step_ratio=1`` the filter runs the algorithm of version 0.1 (see
-        ``docs/performance.md``).
+        at every speed).
     """
 
     name: ClassVar[str] = "dcee"
@@ -107,11 +101,10 @@ class DCEEController:
     diagnostic_fields: ClassVar[tuple[str, ...]] = (
         "tau", "F_bar", "F_star_bar", "P", "J", "D_est", "kappa_est", "n_eff", "resets")
 
-    def __init__(self, particles: int = 2000, actions=DEFAULT_ACTIONS, M: int = 40,
-                 sigma_f: float = 250.0, cost: str = "squared", retrogressive: bool = True,
+    def __init__(self, particles: int = 2000, actions=DEFAULT_ACTIONS, M: int = DCEE_M,
+                 sigma_f: float = DCEE_SIGMA_F, cost: str = "squared", retrogressive: bool = True,
                  trigger: str = "innovation", roughening=DEFAULT_ROUGHENING,
                  gap_reset: tuple[float, float] | None = DEFAULT_GAP_RESET,
-                 substep_rule: str = "particle", joint_jitter: bool = True,
                  relative_roughening=DEFAULT_RELATIVE_ROUGHENING, step_ratio: float = 2.0,
                  step_ratio_below: float = 1.0) -> None:
         actions = np.asarray(actions, dtype=float)
@@ -134,11 +127,9 @@ class DCEEController:
         if gap_reset is not None and not (0 < gap_reset[0] < 1 and gap_reset[1] > 0):
             raise ValueError(f"gap_reset {gap_reset!r} must be (fraction in (0, 1), seconds > 0)")
         self.gap_reset = gap_reset
-        check_substep_settings(substep_rule, step_ratio, step_ratio_below)   # an early error
-        self.substep_rule = substep_rule
+        check_substep_settings(step_ratio, step_ratio_below)   # an early error
         self.step_ratio = float(step_ratio)
         self.step_ratio_below = float(step_ratio_below)
-        self.joint_jitter = bool(joint_jitter)
         self.relative_roughening = relative_roughening
         self.filter: RegularizedParticleFilter | None = None
         self._resampler = StratifiedResampler()
@@ -150,7 +141,6 @@ class DCEEController:
                 f"N m, M={self.M}, sigma_f={self.sigma_f:g} N, cost={self.cost}, "
                 f"roughening={self.roughening}, relative={self.relative_roughening}, retrogressive="
                 f"{self.trigger if self.retrogressive else 'off'}, gap_reset={self.gap_reset}, "
-                f"substep_rule={self.substep_rule}, joint_jitter={self.joint_jitter}, "
                 f"step_ratio={self.step_ratio:g} below {self.step_ratio_below:g} m/s")
 
     @property
@@ -160,8 +150,8 @@ class DCEEController:
             mean = post.mean
             self._diag = {"tau": tau, "F_bar": F_bar, "F_star_bar": F_star_bar, "P": P, "J": J,
                           "D_est": float(mean[COL["D"]]),
-                          "kappa_est": float((mean[COL["omega_f"]] * self._ctx.vehicle.R
-                                              - mean[COL["U"]]) / max(mean[COL["U"]], 0.5)),
+                          "kappa_est": float(slip(mean[COL["omega_f"]], mean[COL["U"]],
+                                                  self._ctx.vehicle.R, U_FLOOR)),
                           "n_eff": n_eff, "resets": resets}
         return self._diag
 
@@ -175,13 +165,11 @@ class DCEEController:
         self._rng = context.rng
         self.filter = RegularizedParticleFilter(
             context.vehicle, self.particles, dt=context.dt,
-            model=DoubleCornerModel(context.vehicle, dt=context.dt, substep_rule=self.substep_rule,
-                                    step_ratio=self.step_ratio,
+            model=DoubleCornerModel(context.vehicle, dt=context.dt, step_ratio=self.step_ratio,
                                     step_ratio_below=self.step_ratio_below),
             trigger=self.trigger if self.retrogressive else None,
             regulariser=GaussianKernelRegulariser(floor=self.roughening,
-                                                  relative_floor=self.relative_roughening,
-                                                  joint_draw=self.joint_jitter)
+                                                  relative_floor=self.relative_roughening)
             if self.roughening or self.relative_roughening else None)
         self._u = 0.0
         self._P: float | None = None
@@ -242,75 +230,7 @@ class DCEEController:
         -------
         tuple of three ndarray (A,)
         """
-        model = self.filter.model
-        out = np.empty((3, u.size))
-        _evaluate(np.ascontiguousarray(sub, dtype=float), np.asarray(u, dtype=float), model._p,
-                  model.substeps, model.max_substeps, model.each_particle, self.sigma_f, out)
+        F, F_star = self.filter.model.predicted_force_and_peak(sub, u)
+        out = np.empty((3, F.shape[0]))
+        kernels.dual_terms(F, F_star, self.sigma_f, out)
         return out[0], out[1], out[2]
-
-
-@njit(**KERNEL)
-def _evaluate(sub, u, p, substeps, max_substeps, each_particle, sigma_f, out):
-    """Step 2-3 of the module doc in one compiled call (see DCEEController.evaluate)."""
-    A, M = u.size, sub.shape[0]
-    U, wf, wr, B, C, D, E = columns(sub, A)               # action-major copies of the M particles
-    u_all = np.empty(A * M)
-    for a in range(A):
-        u_all[a * M:(a + 1) * M] = u[a]
-    advance(U, wf, wr, B, C, D, E, u_all, p, substeps, max_substeps, each_particle)
-    F, F_star = np.empty(A * M), np.empty(A * M)
-    front_force_and_peak(U, wf, wr, B, C, D, E, p, F, F_star)
-    dual_terms(F.reshape(A, M), F_star.reshape(A, M), sigma_f, out)
-
-
-@njit(**KERNEL)
-def dual_terms(F, F_star, sigma_f, out):
-    """``F_bar``, ``F*_bar`` and ``P`` of each action (eqs. 25-27) into ``out`` (3, A).
-
-    ``F``, ``F_star`` (A, M): predicted force and peak of each drawn particle.
-    Hypothesis ``j`` (the force ``F_j`` measured with noise ``sigma_f``)
-    reweights particle ``m`` by ``exp(-(F_m - F_j)^2 / 2 sigma_f^2)``; per
-    hypothesis the weighted means of ``F`` and ``F*`` and the weighted variance
-    of ``F - F*``; ``F_bar``, ``F*_bar`` and ``P`` are their averages over the
-    ``M`` hypotheses.
-    """
-    A, M = F.shape
-    w = np.empty((M, M))
-    total, F_j, Fs_j, e_j, P_j = np.empty(M), np.empty(M), np.empty(M), np.empty(M), np.empty(M)
-    for a in range(A):
-        f, fs = F[a], F_star[a]
-        total[:] = 0.0
-        F_j[:] = 0.0
-        Fs_j[:] = 0.0
-        P_j[:] = 0.0
-        # The kernel is symmetric in (m, j): half of it, then the mirror image.
-        for m in range(M):
-            for j in range(m + 1):
-                d = (f[m] - f[j]) / sigma_f
-                w[m, j] = exp(-0.5 * d * d)
-        for m in range(M):
-            for j in range(m + 1, M):
-                w[m, j] = w[j, m]
-        # Inner loops run over the hypotheses j and accumulate per j: vectorised.
-        for m in range(M):
-            for j in range(M):
-                total[j] += w[m, j]
-                F_j[j] += w[m, j] * f[m]
-                Fs_j[j] += w[m, j] * fs[m]
-        for j in range(M):
-            F_j[j] /= total[j]
-            Fs_j[j] /= total[j]
-            e_j[j] = F_j[j] - Fs_j[j]
-        for m in range(M):
-            e_m = f[m] - fs[m]
-            for j in range(M):
-                e = e_m - e_j[j]
-                P_j[j] += w[m, j] * e * e
-        sum_F = sum_Fs = sum_P = 0.0
-        for j in range(M):
-            sum_F += F_j[j]
-            sum_Fs += Fs_j[j]
-            sum_P += P_j[j] / total[j]
-        out[0, a] = sum_F / M
-        out[1, a] = sum_Fs / M
-        out[2, a] = sum_P / M

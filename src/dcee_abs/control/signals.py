@@ -12,8 +12,9 @@ the body speed is hopeless at this noise (0.45 m/s at 1 kHz gives decelerations
 good to about 2 m/s^2 after a 10 Hz filter), but the wheel equation (6) gives the
 tyre force from the known brake torque and the small wheel inertia:
 ``R F_x = -u - I_w domega/dt``; the ``I_w domega/dt`` term is only a few N m.
-The normal load is the quasi-static one with the measured force:
-``F_z = (m g |b| + 2 |F_x| h) / (2 L)`` per front tyre.  An ABS ECU knows its
+The normal load is the quasi-static one with the measured force (front-only
+braking, ``F_X = 2 F_x``; ``vehicle._kernels.quasi_static_tyre_loads``):
+``F_z = (m g (x_G - b) - 2 F_x h) / (2 L)`` per front tyre.  An ABS ECU knows its
 brake torque, so this is fair to the baselines.
 """
 
@@ -22,7 +23,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from ..road._kernels import slip
 from ..road.tyre import U_FLOOR
+from ..vehicle._kernels import quasi_static_tyre_loads
 from ..vehicle.params import VehicleParams
 
 
@@ -112,7 +115,7 @@ class SpeedConditioner:
             self.domega_f = self.lp_dwf.filter((wf - self._wf_prev) / self.dt)
         self._wf_prev = wf
         self.omega_f = wf
-        self.kappa = (wf * v.R - self.U) / max(self.U, U_FLOOR)
+        self.kappa = slip(wf, self.U, v.R, U_FLOOR)                   # eq. (9)
         self.kappa_smooth = self.lp_kappa.filter(self.kappa)
         # Eq. (6): R F_x = T - I_w domega/dt with T = -u (brake) on the front wheel.
         Fx_raw = (-u_prev - v.I_w * self.domega_f) / v.R
@@ -124,7 +127,8 @@ class SpeedConditioner:
     def _load(self, Fx: float) -> float:
         """Quasi-static normal load of one front tyre under front force ``Fx`` [N]."""
         v = self.vehicle
-        return (v.m * v.g * (v.x_G - v.b) + 2.0 * abs(Fx) * v.h) / (2.0 * v.L)
+        return quasi_static_tyre_loads(-2.0 * abs(Fx), v.m * v.g, v.lever_front, v.lever_rear,
+                                       v.h, 0.5 / v.L)[0]
 
     @property
     def decel(self) -> float:

@@ -10,7 +10,8 @@ them and ``step``s once per measurement.
 from .likelihood import GaussianLikelihood
 from .mcmc import MetropolisHastingsMove
 from .model import DoubleCornerModel
-from .particles import COL, FIELDS, ParticleSet, effective_sample_size, weighted_covariance
+from .particles import (COL, FIELDS, ParticleSet, effective_sample_size, weighted_covariance,
+                        weighted_mean)
 from .prior import UniformPrior, physical
 from .regularisation import GaussianKernelRegulariser, bandwidth, lower_factor
 from .resampling import (RESAMPLERS, MultinomialResampler, ResidualResampler,
@@ -25,5 +26,5 @@ __all__ = [
     "StratifiedResampler", "SystematicResampler", "MultinomialResampler", "ResidualResampler",
     "RESAMPLERS", "AdaptiveThreshold", "GaussianKernelRegulariser", "bandwidth", "lower_factor",
     "MetropolisHastingsMove", "PeakForceUncertaintyTrigger", "InnovationTrigger", "TRIGGERS",
-    "effective_sample_size", "weighted_covariance",
+    "effective_sample_size", "weighted_covariance", "weighted_mean",
 ]

@@ -7,16 +7,13 @@ none left is not used at all.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from numba import njit
-
-from ..numerics import KERNEL
 
 from ..sensors import PAPER_NOISE_VARIANCE
+from . import _kernels as kernels
 
 
 @dataclass(frozen=True)
@@ -50,27 +47,10 @@ class GaussianLikelihood:
         ndarray (n,)
         """
         out = np.empty(states.shape[0])
-        _gaussian_log_likelihood(np.asarray(states, dtype=float), np.asarray(y, dtype=float),
-                                 self._inv_var, out)
+        kernels.gaussian_log_likelihood(np.asarray(states, dtype=float),
+                                        np.asarray(y, dtype=float), self._inv_var, out)
         return out
 
     @cached_property
     def _inv_var(self) -> np.ndarray:
         return 1.0 / np.asarray(self.variance, dtype=float)
-
-
-@njit(**KERNEL)
-def _gaussian_log_likelihood(states, y, inv_var, out):
-    # A non-finite component of y is left out (weight 0).
-    w = np.empty(3)
-    yy = np.empty(3)
-    for j in range(3):
-        ok = math.isfinite(y[j])
-        w[j] = inv_var[j] if ok else 0.0
-        yy[j] = y[j] if ok else 0.0
-    for i in range(states.shape[0]):
-        acc = 0.0
-        for j in range(3):
-            r = states[i, j] - yy[j]
-            acc += r * r * w[j]
-        out[i] = -0.5 * acc

@@ -13,9 +13,8 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from numba import njit
 
-from ..numerics import KERNEL, exp
+from . import _kernels as kernels
 
 
 @dataclass(frozen=True)
@@ -53,20 +52,6 @@ class MetropolisHastingsMove:
         ok = (np.ones(len(values), dtype=np.bool_) if allowed is None
               else np.ascontiguousarray(allowed(proposals), dtype=np.bool_))
         out, accept = np.empty_like(values), np.empty(len(values), dtype=np.bool_)
-        _accept(values, proposals, np.ascontiguousarray(cur, dtype=float),
-                np.ascontiguousarray(new, dtype=float), u, ok, out, accept)
+        kernels.mh_accept(values, proposals, np.ascontiguousarray(cur, dtype=float),
+                          np.ascontiguousarray(new, dtype=float), u, ok, out, accept)
         return out, accept
-
-
-@njit(**KERNEL)
-def _accept(values, proposals, cur, new, u, ok, out, accept):
-    # Accept when u < pi(chi*) / pi(chi) = exp(log pi(chi*) - log pi(chi)) and chi* is
-    # allowed (the same test as log u < difference; exp is the branch-free one of
-    # dcee_abs.numerics, so the loop vectorises).  Selects, not branches.
-    n, d = values.shape
-    for i in range(n):
-        accept[i] = ok[i] & (u[i] < exp(new[i] - cur[i]))
-    for i in range(n):
-        a = accept[i]
-        for j in range(d):
-            out[i, j] = proposals[i, j] if a else values[i, j]

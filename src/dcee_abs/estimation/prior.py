@@ -16,10 +16,9 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from numba import njit
 
-from ..numerics import KERNEL
-
+from ..paper import PRIOR_RANGES, PRIOR_STATE_HALFWIDTH
+from . import _kernels as kernels
 from .particles import N_X
 
 
@@ -35,11 +34,11 @@ class UniformPrior:
         Ranges of the Magic Formula coefficients [-].
     """
 
-    state_halfwidth: tuple[float, float, float] = (2.0, 3.5, 3.5)
-    B: tuple[float, float] = (4.0, 21.0)
-    C: tuple[float, float] = (1.2601, 1.601)
-    D: tuple[float, float] = (0.2, 1.6)
-    E: tuple[float, float] = (-12.0, 2.0)
+    state_halfwidth: tuple[float, float, float] = PRIOR_STATE_HALFWIDTH
+    B: tuple[float, float] = PRIOR_RANGES["B"]
+    C: tuple[float, float] = PRIOR_RANGES["C"]
+    D: tuple[float, float] = PRIOR_RANGES["D"]
+    E: tuple[float, float] = PRIOR_RANGES["E"]
 
     def sample_params(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """``(n, 4)`` draws of ``[B, C, D, E]``."""
@@ -50,7 +49,7 @@ class UniformPrior:
         """Mask of particles whose parameters lie inside the prior's support."""
         lo, hi = self._box
         out = np.empty(len(values), dtype=np.bool_)
-        _inside(np.asarray(values, dtype=float), lo, hi, out)
+        kernels.inside_box(np.asarray(values, dtype=float), lo, hi, out)
         return out
 
     @cached_property
@@ -67,25 +66,8 @@ class UniformPrior:
         return out
 
 
-@njit(**KERNEL)
-def _inside(values, lo, hi, out):
-    for i in range(values.shape[0]):
-        ok = True
-        for j in range(4):
-            x = values[i, 3 + j]
-            ok = ok & (lo[j] <= x) & (x <= hi[j])        # no short cut: no branches
-        out[i] = ok
-
-
 def physical(values: np.ndarray) -> np.ndarray:
     """Mask of particles whose parameters are physical: ``B > 0, 0 < C <= 2, D > 0``."""
     out = np.empty(len(values), dtype=np.bool_)
-    _physical(np.asarray(values, dtype=float), out)
+    kernels.physical(np.asarray(values, dtype=float), out)
     return out
-
-
-@njit(**KERNEL)
-def _physical(values, out):
-    for i in range(values.shape[0]):
-        B, C, D = values[i, 3], values[i, 4], values[i, 5]
-        out[i] = (B > 0.0) & (C > 0.0) & (C <= 2.0) & (D > 0.0)

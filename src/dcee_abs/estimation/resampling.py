@@ -9,9 +9,8 @@ from __future__ import annotations
 from typing import Protocol
 
 import numpy as np
-from numba import njit
 
-from ..numerics import KERNEL
+from . import _kernels as kernels
 
 
 class Resampler(Protocol):
@@ -25,43 +24,9 @@ class Resampler(Protocol):
 def _search(weights, points):
     """Index of the particle whose share of the cumulative weight holds each point."""
     out = np.empty(len(points), dtype=np.int64)
-    _inverse_cdf(np.ascontiguousarray(weights, dtype=float),
-                 np.ascontiguousarray(points, dtype=float), out)
+    kernels.inverse_cdf(np.ascontiguousarray(weights, dtype=float),
+                        np.ascontiguousarray(points, dtype=float), out)
     return out
-
-
-@njit(**KERNEL)
-def _inverse_cdf(weights, points, out):
-    # The cumulative weights (the last forced to 1), then for each point the first
-    # index whose cumulative weight exceeds it (numpy's searchsorted, side="right").
-    n = weights.size
-    cdf = np.empty(n)
-    acc = 0.0
-    for i in range(n):
-        acc += weights[i]
-        cdf[i] = acc
-    cdf[n - 1] = 1.0
-    ordered = True
-    for j in range(1, points.size):
-        if points[j] < points[j - 1]:
-            ordered = False
-            break
-    if ordered:                    # stratified and systematic points: one merge pass
-        i = 0
-        for j in range(points.size):
-            while i < n - 1 and cdf[i] <= points[j]:
-                i += 1
-            out[j] = i
-        return
-    for j in range(points.size):
-        lo, hi = 0, n
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if cdf[mid] <= points[j]:
-                lo = mid + 1
-            else:
-                hi = mid
-        out[j] = min(lo, n - 1)
 
 
 class StratifiedResampler:
@@ -72,19 +37,8 @@ class StratifiedResampler:
     def resample(self, weights, rng, m=None):
         m = len(weights) if m is None else m
         out = np.empty(m, dtype=np.int64)
-        _stratified(np.ascontiguousarray(weights, dtype=float), rng, out)
+        kernels.stratified(np.ascontiguousarray(weights, dtype=float), rng, out)
         return out
-
-
-@njit(**KERNEL)
-def _stratified(weights, rng, out):
-    # The points (j + U_j) / m, drawn in compiled code from the same generator:
-    # the same numbers as (np.arange(m) + rng.random(m)) / m.
-    m = out.size
-    points = np.empty(m)
-    for j in range(m):
-        points[j] = (j + rng.random()) / m
-    _inverse_cdf(weights, points, out)
 
 
 class SystematicResampler:

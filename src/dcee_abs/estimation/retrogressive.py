@@ -17,13 +17,9 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass, field
 
-import math
-
 import numpy as np
-from numba import njit
 
-from ..numerics import KERNEL
-from .particles import weighted_mean_cov3
+from . import _kernels as kernels
 
 
 @dataclass
@@ -99,7 +95,7 @@ class InnovationTrigger:
 
     def fires(self, P: float, *, states: np.ndarray, weights: np.ndarray, y: np.ndarray,
               variance: np.ndarray, **_) -> bool:
-        nis = normalised_innovation(states, weights, y, variance)
+        nis = kernels.normalised_innovation(states, weights, y, variance)
         if nis != nis:                      # no usable component
             return False
         self._nis.append(nis)
@@ -124,48 +120,6 @@ def chi2_upper_quantile(alpha: float, df: int) -> float:
     """
     from scipy.special import chdtri
     return float(chdtri(df, 1.0 - (1.0 - alpha)))
-
-
-@njit(**KERNEL)
-def normalised_innovation(states, weights, y, variance):
-    """``nu^T (P_y + R)^-1 nu``, scaled to 3 components, over the finite entries of ``y``.
-
-    ``P_y`` is the weighted covariance (eq. 22) of the predicted states ``(n, 3)``,
-    ``R = diag(variance)``, ``nu = y - E[x_pred]``; NaN when no entry is finite.
-    Solved with a hand-written Cholesky factorisation (at most 3 x 3).
-    """
-    mean, full = weighted_mean_cov3(states, weights)
-    idx = np.empty(3, dtype=np.int64)
-    k = 0
-    for j in range(3):
-        if math.isfinite(y[j]):
-            idx[k] = j
-            k += 1
-    if k == 0:
-        return np.nan
-    cov, nu = np.empty((k, k)), np.empty(k)
-    for a in range(k):
-        for b in range(k):
-            cov[a, b] = full[idx[a], idx[b]]
-        cov[a, a] += variance[idx[a]]
-        nu[a] = y[idx[a]] - mean[idx[a]]
-    # Cholesky cov = L L^T, then z = L^-1 nu and nu^T cov^-1 nu = z^T z.
-    L = np.zeros((k, k))
-    for a in range(k):
-        for b in range(a + 1):
-            acc = cov[a, b]
-            for c in range(b):
-                acc -= L[a, c] * L[b, c]
-            L[a, b] = math.sqrt(acc) if a == b else acc / L[b, b]
-    q = 0.0
-    z = np.empty(k)
-    for a in range(k):
-        acc = nu[a]
-        for c in range(a):
-            acc -= L[a, c] * z[c]
-        z[a] = acc / L[a, a]
-        q += z[a] * z[a]
-    return q / k * 3.0
 
 
 TRIGGERS = {cls.name: cls for cls in (PeakForceUncertaintyTrigger, InnovationTrigger)}

@@ -27,8 +27,9 @@ from ..vehicle.params import VehicleParams
 from .likelihood import GaussianLikelihood
 from .mcmc import MetropolisHastingsMove
 from .model import DoubleCornerModel
-from .particles import (COL, FIELDS, ParticleSet, reweight, summarise, take_rows,
-                        weighted_covariance, weighted_mean)
+from . import _kernels as kernels
+from .particles import (COL, FIELDS, ParticleSet, effective_sample_size, take_rows,
+                        weighted_covariance, weighted_mean, weighted_variance)
 from .prior import UniformPrior, physical
 from .regularisation import GaussianKernelRegulariser
 from .resampling import StratifiedResampler
@@ -64,7 +65,7 @@ class Posterior:
         self._values = values            # this step's array: the filter makes a new one each step
         self.weights = weights
         self.particles = particles
-        self.n_eff = 1.0 / float(weights @ weights)
+        self.n_eff = effective_sample_size(weights)
 
     @cached_property
     def mean(self) -> np.ndarray:
@@ -74,7 +75,7 @@ class Posterior:
     def _spread(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         d = self._values.shape[1]
         mean, std, lo, hi = np.empty(d), np.empty(d), np.empty(d), np.empty(d)
-        summarise(self._values, self.weights, mean, std, lo, hi)
+        kernels.summarise(self._values, self.weights, mean, std, lo, hi)
         return std, lo, hi
 
     @property
@@ -221,9 +222,7 @@ class RegularizedParticleFilter:
     def tracking_error_variance(self, values: np.ndarray, weights: np.ndarray) -> float:
         """Weighted ``Var(F - F*)`` of the particles' front force and peak [N^2]."""
         F, F_star = self.model.braking_force_and_peak(values)
-        e = F - F_star
-        m = weights @ e
-        return float(weights @ (e - m) ** 2)
+        return float(weighted_variance(F - F_star, weights)[0])
 
     # -------------------------------------------------------------- update
     def _update(self, y: np.ndarray, P: float, reset: bool) -> Posterior:
@@ -233,16 +232,16 @@ class RegularizedParticleFilter:
         w = np.empty(self.n)
         if usable.any():
             loglik = self.likelihood.log_likelihood(ps.values[:, :3], y)
-            n_eff = reweight(ps.log_weights, loglik, w)
-            K_o = self.threshold.gain(float(w @ ps.values[:, COL["D"]]))
+            n_eff = kernels.reweight(ps.log_weights, loglik, w)
+            K_o = self.threshold.gain(self._mean_D(w))
             if n_eff <= K_o * self.n:
                 acceptance = self._resample_move(y, w, loglik)
                 resampled = True
                 w = np.full(self.n, 1.0 / self.n)
         else:
             self._missing += 1
-            n_eff = reweight(ps.log_weights, np.zeros(self.n), w)
-            K_o = self.threshold.gain(float(w @ ps.values[:, COL["D"]]))
+            n_eff = kernels.reweight(ps.log_weights, np.zeros(self.n), w)
+            K_o = self.threshold.gain(self._mean_D(w))
         self._w = w
         post = self._post = self._summarise()
         self._diag = {"n_eff": n_eff, "K_o": K_o, "resampled": float(resampled),
@@ -250,6 +249,11 @@ class RegularizedParticleFilter:
                       "reset": float(reset), "resets": float(self._resets),
                       "missing": float(self._missing)}
         return post
+
+    def _mean_D(self, w: np.ndarray) -> float:
+        """``E[D]`` under the weights ``w`` (eq. 17 on the D column), for eq. (19)."""
+        d = COL["D"]
+        return float(weighted_mean(self.particles.values[:, d:d + 1], w)[0])
 
     def _resample_move(self, y: np.ndarray, w: np.ndarray, loglik: np.ndarray) -> float:
         ps = self.particles

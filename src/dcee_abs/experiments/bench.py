@@ -92,12 +92,13 @@ def reference_us(reps: int = 50) -> float:
 
 
 def machine() -> dict:
-    import numba
+    from importlib.metadata import version
+
     from llvmlite import binding
     features = binding.get_host_cpu_features()
     simd = [f for f in ("avx512f", "avx2", "sse4.2") if features.get(f)]
     return {"python": platform.python_version(), "numpy": np.__version__,
-            "numba": numba.__version__, "machine": platform.machine(),
+            "numba": version("numba"), "machine": platform.machine(),
             "processor": platform.processor() or "?", "cpu": binding.get_host_cpu_name(),
             "simd": simd[0] if simd else "?", "cpus": os.cpu_count(),
             "system": platform.platform()}

@@ -14,14 +14,16 @@ import sys
 import numpy as np
 
 from .. import make_controller, simulate
+from ..paper import RESULTS
 from .common import run_parallel, table, write_lines
 
 CONTROLLERS = ("dcee", "csp", "bisection", "oracle")
 SURFACES = ("dry", "wet", "snow")
-#: Section V-C: DCEE stops in 2.274 s over 24.45 m; CSP 15.0 % slower and 2.09 m longer,
-#: Bisection 11.7 % slower and 1.56 m longer.
-PAPER = {"dcee": (2.274, 24.45), "csp": (2.274 * 1.150, 24.45 + 2.09),
-         "bisection": (2.274 * 1.117, 24.45 + 1.56)}
+#: Section V-C (dcee_abs.paper.RESULTS): DCEE's stop time [s] and distance [m], and the
+#: baselines' as the paper reports them relative to DCEE's.
+PAPER = {c: (RESULTS["dcee_time"] * (1 + RESULTS.get(f"{c}_slower", 0.0)),
+             RESULTS["dcee_distance"] + RESULTS.get(f"{c}_longer", 0.0))
+         for c in ("dcee", "csp", "bisection")}
 
 
 def _one(job):

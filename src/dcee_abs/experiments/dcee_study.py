@@ -22,12 +22,13 @@ import numpy as np
 from .. import simulate
 from ..control.dcee import DCEEController
 from ..metrics import friction_tracking_error
+from ..paper import RESULTS
 from ..road import parse_road
 from .common import run_parallel, table, write_lines
 
 MPH = 0.44704
-PAPER_STOP_TIME = 2.274
-PAPER_STOP_DISTANCE = 24.45
+PAPER_STOP_TIME = RESULTS["dcee_time"]
+PAPER_STOP_DISTANCE = RESULTS["dcee_distance"]
 
 #: One setting changed at a time from the defaults.
 VARIANTS = {
@@ -42,8 +43,6 @@ VARIANTS = {
     "roughening=off": {"roughening": None, "relative_roughening": None},
     "relative floor on D off": {"relative_roughening": None},
     "sub-steps of 0.2 (step_ratio=1)": {"step_ratio": 1.0},
-    "filter of 0.1 (stiffest sub-steps of 0.2, two-draw jitter)": {
-        "substep_rule": "stiffest", "joint_jitter": False, "step_ratio": 1.0},
     "trigger=peak-force": {"trigger": "peak-force"},
     "retrogressive=off": {"retrogressive": False},
 }

@@ -28,12 +28,13 @@ import numpy as np
 
 from .. import make_controller, simulate
 from ..estimation import RegularizedParticleFilter
+from ..paper import RESULTS
 from ..road import parse_road
 from .common import run_parallel, table, write_lines
 
-PAPER_STATE_ERROR = 0.005
-PAPER_RECONVERGE_WITH = 0.1
-PAPER_RECONVERGE_WITHOUT = 1.5
+PAPER_STATE_ERROR = RESULTS["state_error"]
+PAPER_RECONVERGE_WITH = RESULTS["reconverge_with"]
+PAPER_RECONVERGE_WITHOUT = RESULTS["reconverge_without"]
 
 
 def _one(job):

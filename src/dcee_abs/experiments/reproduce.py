@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import make_controller, simulate
+from ..paper import RESULTS
 from ..road import parse_road
 from ..io import atomic_path, save_figure
 from ..metrics import STATE_ERROR_STEP, friction_tracking_error
@@ -34,11 +35,7 @@ from . import figures
 from .common import run_parallel, table
 
 MPH = 0.44704
-PAPER = {
-    "dcee_time": 2.274, "dcee_distance": 24.45, "csp_slower": 0.150, "csp_longer": 2.09,
-    "bisection_slower": 0.117, "bisection_longer": 1.56, "state_error": 0.005,
-    "tracking_error": 0.02, "reconverge_with": 0.1, "reconverge_without": 1.5,
-}
+PAPER = RESULTS
 CONTROLLERS = ("dcee", "csp", "bisection", "oracle")
 SURFACES = ("dry", "wet", "snow")
 

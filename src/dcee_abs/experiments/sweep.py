@@ -193,10 +193,10 @@ def _require_pandas():
 
 
 class _Progress:
-    def __init__(self, total: int, done: int, stream=sys.stderr):
+    def __init__(self, total: int, done: int, stream=None):
         self.total, self.done, self.start_done = total, done, done
         self.t0 = time.time()
-        self.stream = stream
+        self.stream = stream if stream is not None else sys.stderr   # the one in use now
 
     def tick(self, n=1):
         self.done += n

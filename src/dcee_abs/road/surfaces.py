@@ -28,6 +28,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..errors import InputError
+from ..paper import TABLE_2
 from .tyre import magic_formula
 
 
@@ -109,9 +110,9 @@ def _peak(coefficients: tuple[float, float, float, float]) -> tuple[float, float
     return float(res.x), float(-res.fun)
 
 
-#: Table 2 of the paper.
-DRY = Surface(5.0, 1.4601, 1.3, -10.3522, "dry")
-WET = Surface(10.695, 1.4, 0.8, -3.5, "wet")
-SNOW = Surface(20.0, 1.5354, 0.3, 0.8525, "snow")
+#: Table 2 of the paper (:data:`dcee_abs.paper.TABLE_2`).
+DRY = Surface(*TABLE_2["dry"], "dry")
+WET = Surface(*TABLE_2["wet"], "wet")
+SNOW = Surface(*TABLE_2["snow"], "snow")
 
 PRESETS: dict[str, Surface] = {s.name: s for s in (DRY, WET, SNOW)}

@@ -1,10 +1,10 @@
 """Steady-state tyre: the Magic Formula (eq. 8) and the slip ratio (eq. 9).
 
-One implementation of each, written for scalars and compiled with numba
-(:func:`magic_formula_and_slope`, :func:`slip`); the array functions
-:func:`magic_formula`, :func:`magic_formula_slope` and :func:`slip_ratio` are
-numpy ufuncs compiled from them, so the plant, the estimator, the controllers
-and the plots all evaluate the same code.
+One implementation of each, written for scalars and compiled with numba in
+:mod:`dcee_abs.road._kernels` (``magic_formula_and_slope``, ``slip``); the
+array functions here, :func:`magic_formula`, :func:`magic_formula_slope` and
+:func:`slip_ratio`, are numpy ufuncs compiled from them, so the plant, the
+estimator, the controllers and the plots all evaluate the same code.
 
 Sign convention (SAE J670, the paper's): slip ``kappa = (omega R - U) / U`` is
 negative under braking, and so is the friction coefficient it produces.  The ABS
@@ -15,10 +15,10 @@ literature's positive braking slip ``lam = -kappa`` is offered by
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, vectorize
 from numpy.typing import ArrayLike
 
-from ..numerics import INLINE, UFUNC, as_floats, atan, sincos
+from ..numerics import as_floats
+from ._kernels import magic_formula_slope_ufunc, magic_formula_ufunc, slip_ratio_ufunc
 
 #: Speed below which the slip denominator is held constant [m/s].
 U_FLOOR = 0.5
@@ -43,7 +43,7 @@ def magic_formula(kappa: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike,
     numpy.ndarray
         Friction coefficient ``mu`` [-], same sign as ``kappa``.
     """
-    return _magic_formula_ufunc(*as_floats(kappa, B, C, D, E))
+    return magic_formula_ufunc(*as_floats(kappa, B, C, D, E))
 
 
 def slip_ratio(omega: ArrayLike, U: ArrayLike, R: float,
@@ -69,30 +69,7 @@ def slip_ratio(omega: ArrayLike, U: ArrayLike, R: float,
     numpy.ndarray
         Slip ratio [-], negative under braking.
     """
-    return _slip_ratio_ufunc(*as_floats(omega, U, R, u_floor))
-
-
-@njit(**INLINE)
-def slip(omega: float, U: float, R: float, u_floor: float) -> float:
-    """Eq. (9) for scalars, compiled: the one implementation behind :func:`slip_ratio`."""
-    return (omega * R - U) / max(U, u_floor)
-
-
-@njit(**INLINE)
-def slip_pair(omega_a: float, omega_b: float, U: float, R: float,
-              u_floor: float) -> tuple[float, float, float]:
-    """Eq. (9) for two wheels over the same ground speed, with one division.
-
-    Returns ``(kappa_a, kappa_b, d kappa / d omega)``; the same equation as
-    :func:`slip`, written for the estimator's axle pair.
-    """
-    inv = 1.0 / max(U, u_floor)
-    return (omega_a * R - U) * inv, (omega_b * R - U) * inv, R * inv
-
-
-@vectorize(**UFUNC)
-def _slip_ratio_ufunc(omega, U, R, u_floor):
-    return slip(omega, U, R, u_floor)
+    return slip_ratio_ufunc(*as_floats(omega, U, R, u_floor))
 
 
 def braking_slip(kappa: ArrayLike) -> np.ndarray:
@@ -111,38 +88,4 @@ def magic_formula_slope(kappa: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLi
     Used by the estimator's semi-implicit wheel update; same broadcasting as
     :func:`magic_formula`.
     """
-    return _magic_formula_slope_ufunc(*as_floats(kappa, B, C, D, E))
-
-
-@njit(**INLINE)
-def magic_formula_and_slope(kappa: float, B: float, C: float, D: float,
-                            E: float) -> tuple[float, float]:
-    """``(mu, d mu / d kappa)`` of eq. (8) for scalars: the one implementation.
-
-    Compiled (numba); called directly by the compiled kernels of the plant,
-    the estimator and DCEE, and through :func:`magic_formula` and
-    :func:`magic_formula_slope` everywhere else.  With
-    ``x = B kappa - E (B kappa - arctan(B kappa))``::
-
-        mu        = D sin(C arctan x)                                   # eq. (8)
-        d mu / dk = D C cos(C arctan x) / (1 + x^2) * B (1 - E + E / (1 + (B kappa)^2))
-
-    (the slope evaluated over one common denominator: a single division).
-    """
-    bk = B * kappa
-    x = bk - E * (bk - atan(bk))
-    sn, cs = sincos(C * atan(x))
-    mu = D * sn
-    q = 1.0 + bk * bk
-    dmu = D * C * cs * B * ((1.0 - E) * q + E) / ((1.0 + x * x) * q)
-    return mu, dmu
-
-
-@vectorize(**UFUNC)
-def _magic_formula_ufunc(kappa, B, C, D, E):
-    return magic_formula_and_slope(kappa, B, C, D, E)[0]
-
-
-@vectorize(**UFUNC)
-def _magic_formula_slope_ufunc(kappa, B, C, D, E):
-    return magic_formula_and_slope(kappa, B, C, D, E)[1]
+    return magic_formula_slope_ufunc(*as_floats(kappa, B, C, D, E))

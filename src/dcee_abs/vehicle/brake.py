@@ -9,12 +9,10 @@ estimator's prediction model alike.
 
 from __future__ import annotations
 
-from numba import njit, vectorize
+from ..numerics import as_floats
+from ._kernels import OMEGA_EPS, brake_torque_slope_ufunc, brake_torque_ufunc
 
-from ..numerics import INLINE, UFUNC, as_floats
-
-#: Brake torque regularisation width near zero wheel speed [rad/s].
-OMEGA_EPS = 1.0
+__all__ = ["OMEGA_EPS", "brake_torque", "brake_torque_slope"]
 
 
 def brake_torque(u, omega):
@@ -32,28 +30,9 @@ def brake_torque(u, omega):
     ndarray
         The torque magnitude; the wheel sees ``T = -brake_torque(u, omega)``.
     """
-    return _brake_torque_ufunc(*as_floats(u, omega))
+    return brake_torque_ufunc(*as_floats(u, omega))
 
 
 def brake_torque_slope(u, omega):
     """d(brake_torque)/d(omega) [N m s/rad]: ``u / omega_eps`` inside the band, else 0."""
-    return _brake_torque_slope_ufunc(*as_floats(u, omega))
-
-
-@njit(**INLINE)
-def brake(u: float, omega: float) -> tuple[float, float]:
-    """``(brake_torque, brake_torque_slope)`` for scalars, compiled: the one implementation."""
-    r = omega / OMEGA_EPS
-    torque = u * min(max(r, -1.0), 1.0)
-    slope = u / OMEGA_EPS if abs(omega) < OMEGA_EPS else 0.0
-    return torque, slope
-
-
-@vectorize(**UFUNC)
-def _brake_torque_ufunc(u, omega):
-    return brake(u, omega)[0]
-
-
-@vectorize(**UFUNC)
-def _brake_torque_slope_ufunc(u, omega):
-    return brake(u, omega)[1]
+    return brake_torque_slope_ufunc(*as_floats(u, omega))

@@ -1,10 +1,12 @@
-"""Vehicle parameters (the paper's Table 1) as a frozen dataclass with units."""
+"""Vehicle parameters as a frozen dataclass with units; the defaults are the paper's
+Table 1 (:data:`dcee_abs.paper.TABLE_1`)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
 from ..errors import InputError
+from ..paper import TABLE_1
 
 
 @dataclass(frozen=True)
@@ -46,20 +48,20 @@ class VehicleParams:
         Largest brake torque one front wheel can take [N m].
     """
 
-    m: float = 1838.35
-    I_yy: float = 3983.0
-    a: float = 1.455
-    b: float = -1.575
-    h: float = 0.4427
-    x_G: float = 0.0
-    k_f: float = 20090.0
-    k_r: float = 22700.0
-    c_f: float = 2000.0
-    c_r: float = 2260.0
-    R: float = 0.29
-    I_w: float = 1.25
-    g: float = 9.81
-    brake_torque_max: float = 3000.0
+    m: float = TABLE_1["m"][0]
+    I_yy: float = TABLE_1["I_yy"][0]
+    a: float = TABLE_1["a"][0]
+    b: float = TABLE_1["b"][0]
+    h: float = TABLE_1["h"][0]
+    x_G: float = TABLE_1["x_G"][0]
+    k_f: float = TABLE_1["k_f"][0]
+    k_r: float = TABLE_1["k_r"][0]
+    c_f: float = TABLE_1["c_f"][0]
+    c_r: float = TABLE_1["c_r"][0]
+    R: float = TABLE_1["R"][0]
+    I_w: float = TABLE_1["I_w"][0]
+    g: float = TABLE_1["g"][0]
+    brake_torque_max: float = 3000.0            # ours, not the paper's (docs/decisions.md)
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -84,6 +86,18 @@ class VehicleParams:
     def z_G(self) -> float:
         """z of the centre of gravity from O [m] (negative: above the ground)."""
         return -self.h
+
+    @property
+    def lever_front(self) -> float:
+        """``x_G - b`` [m]: the centre of gravity ahead of the rear axle, the front axle's
+        lever in the static and quasi-static loads."""
+        return self.x_G - self.b
+
+    @property
+    def lever_rear(self) -> float:
+        """``a - x_G`` [m]: the front axle ahead of the centre of gravity, the rear
+        axle's lever."""
+        return self.a - self.x_G
 
     @property
     def static_axle_loads(self) -> tuple[float, float]:

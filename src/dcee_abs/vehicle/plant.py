@@ -48,13 +48,9 @@ from enum import IntEnum
 
 import numpy as np
 
-from numba import njit
-
-from ..numerics import STRICT
-
 from ..road.schedule import IN_DISTANCE, IN_TIME, Road
-from ..road.tyre import U_FLOOR, magic_formula_and_slope, slip
-from .brake import brake
+from ..road.tyre import U_FLOOR
+from . import _kernels as kernels
 from .params import VehicleParams
 
 
@@ -151,7 +147,7 @@ class SevenDofPlant:
                       [v.m * v.z_G, -v.m * v.x_G, I_O]])
         self._M_inv = np.linalg.inv(M)
         self._surface_cache: dict = {}
-        self._p = _pack(v, self._M_inv, self._x, self._N0, self._k, self._c, u_floor)
+        self._p = pack(v, self._M_inv, self._x, self._N0, self._k, self._c, u_floor)
         table = getattr(road, "table", None)
         self._table = table() if callable(table) else None
         if self._table is not None:
@@ -205,7 +201,7 @@ class SevenDofPlant:
         coeffs, mu_peak = self._coefficients(t, float(s[StateIndex.X]), float(s[StateIndex.PHI]))
         ds = np.empty(N_STATES)
         aux = np.empty((6, 4))
-        _derivative(s, float(u), coeffs, self._p, ds, aux)
+        kernels.derivative(s, float(u), coeffs, self._p, ds, aux)
         V, kappa, mu, Fz, Fx, torque = aux
         return PlantOutputs(V, kappa, mu, Fz, Fx, mu_peak.copy(), torque, ds)
 
@@ -223,7 +219,7 @@ class SevenDofPlant:
         s = np.array(s, dtype=float)
         if self._table is not None:
             kind, changes, coefficients = self._table
-            return _rk4(s, float(u), float(t), float(dt), n, self._p, kind, changes,
+            return kernels.rk4(s, float(u), float(t), float(dt), n, self._p, kind, changes,
                         coefficients)
         # A road the kernel cannot read: the same RK4, stage surfaces looked up here.
         h = dt / n
@@ -235,7 +231,7 @@ class SevenDofPlant:
                                                    (1.0, 1.0))):
                 x = s if stage == 0 else s + (w * h) * ds[stage - 1]
                 coeffs, _ = self._coefficients(ti + dt_stage * h, float(x[0]), float(x[2]))
-                _derivative(x, float(u), coeffs, self._p, ds[stage], aux)
+                kernels.derivative(x, float(u), coeffs, self._p, ds[stage], aux)
             s = s + (h / 6.0) * (ds[0] + 2.0 * ds[1] + 2.0 * ds[2] + ds[3])
         return s
 
@@ -261,135 +257,14 @@ class SevenDofPlant:
         return kinetic + springs + gravity
 
 
-# ---------------------------------------------------------------- kernels
-# Packed constants of the compiled derivative (see _pack).
-_M, _G, _R, _IW, _XG, _ZG, _UFLOOR = range(7)
-_MI, _CX, _CN0, _CK, _CC = 7, 16, 20, 24, 28
-
-
-def _pack(v: VehicleParams, M_inv, x, N0, k, c, u_floor: float) -> np.ndarray:
-    return np.concatenate([[v.m, v.g, v.R, v.I_w, v.x_G, v.z_G, u_floor], M_inv.ravel(),
-                           x, N0, k, c]).astype(float)
-
-
-@njit(**STRICT)
-def _derivative(s, u, coeffs, p, ds, aux):
-    """State derivative of eqs. (1)-(9) into ``ds``; per-wheel outputs into ``aux``.
-
-    ``coeffs`` (4, 4): ``B, C, D, E`` under each wheel (FL, FR, RL, RR);
-    ``aux`` (6, 4): ground speed at the patch, slip, mu, F_z, F_x, wheel torque.
-    """
-    Z, phi, U, W, q = s[1], s[2], s[3], s[4], s[5]
-    cp, sp = math.cos(phi), math.sin(phi)
-    R, m, xG, zG = p[_R], p[_M], p[_XG], p[_ZG]
-
-    # Earth-frame kinematics of O, of the corner points (x_j, 0) and of the
-    # contact patches on the road below them.
-    Xdot = U * cp + W * sp
-    Zdot = -U * sp + W * cp
-    mg = m * p[_G]
-    sum_Fx = -mg * sp
-    sum_Fz = mg * cp
-    sum_My = zG * (-mg * sp) - xG * mg * cp
-    P_diss = 0.0
-    for j in range(4):
-        x, N0, k, c = p[_CX + j], p[_CN0 + j], p[_CK + j], p[_CC + j]
-        d = Z - x * sp                              # suspension deflection
-        dd = Zdot - q * cp * x
-        V = Xdot - q * d - q * sp * x               # ground speed of the body at the patch
-        Fz = max(N0 + k * d + c * dd, 0.0)          # eqs. (4)-(5) on the static share
-        omega = s[6 + j]
-        kappa = slip(omega, V, R, p[_UFLOOR])       # eq. (9)
-        mu = magic_formula_and_slope(kappa, coeffs[j, 0], coeffs[j, 1], coeffs[j, 2],
-                                     coeffs[j, 3])[0]   # eqs. (7)-(8)
-        Fx = mu * Fz
-        # Wheel spin, eq. (6): front brakes only, a brake never reverses a wheel.
-        torque = 0.0
-        if j < 2:
-            b = brake(u, omega)[0]
-            torque = -b
-            P_diss += b * omega
-        ds[6 + j] = (torque - R * Fx) * (1.0 / p[_IW])
-        # Road forces (along, normal to the road) on the body at the patch, in body
-        # axes, and their moment about O.
-        fx_b = Fx * cp + Fz * sp
-        fz_b = Fx * sp - Fz * cp
-        sum_Fx += fx_b
-        sum_Fz += fz_b
-        rx = x + d * sp
-        rz = -d * cp
-        sum_My += rz * fx_b - rx * fz_b
-        # Power dissipated: tyre slip and dampers (brakes above), all >= 0.
-        P_diss += Fx * (R * omega - V)
-        if Fz > 0.0:
-            P_diss += c * dd * dd
-        aux[0, j], aux[1, j], aux[2, j], aux[3, j], aux[4, j], aux[5, j] = \
-            V, kappa, mu, Fz, Fx, torque
-
-    # Eqs. (1)-(3): the body-axis Newton-Euler equations about O.
-    r1 = sum_Fx - m * W * q + m * xG * q * q                            # eq. (1)
-    r2 = sum_Fz + m * U * q + m * zG * q * q                            # eq. (2)
-    r3 = sum_My - m * zG * W * q - m * xG * U * q                       # eq. (3)
-    ds[0], ds[1], ds[2] = Xdot, Zdot, q
-    ds[3] = p[_MI + 0] * r1 + p[_MI + 1] * r2 + p[_MI + 2] * r3
-    ds[4] = p[_MI + 3] * r1 + p[_MI + 4] * r2 + p[_MI + 5] * r3
-    ds[5] = p[_MI + 6] * r1 + p[_MI + 7] * r2 + p[_MI + 8] * r3
-    ds[10] = P_diss
-
-
-@njit(**STRICT)
-def _surface_index(q, changes):
-    """Which surface of a road table is at ``q`` [s or m]: the changes passed."""
-    i = 0
-    for c in changes:
-        if q >= c:
-            i += 1
-    return i
-
-
-@njit(**STRICT)
-def _stage_coeffs(coeffs, t, X, phi, p, kind, changes, table):
-    """Surface under each wheel at a stage, from a road's ``table()``."""
-    if kind == IN_TIME:
-        front = rear = _surface_index(t, changes)
-    else:
-        a, b = p[_CX], p[_CX + 2]
-        c = math.cos(phi)
-        front = _surface_index(X + a * c - a, changes)
-        rear = _surface_index(X + b * c - a, changes)
-    for i in range(4):
-        coeffs[0, i] = coeffs[1, i] = table[front, i]
-        coeffs[2, i] = coeffs[3, i] = table[rear, i]
-
-
-@njit(**STRICT)
-def _rk4(s, u, t, dt, n, p, kind, changes, table):
-    """``n`` RK4 sub-steps over ``dt`` with the road of a road table."""
-    h = dt / n
-    N = s.size
-    k1, k2, k3, k4 = np.empty(N), np.empty(N), np.empty(N), np.empty(N)
-    x = np.empty(N)
-    coeffs = np.empty((4, 4))
-    aux = np.empty((6, 4))
-    for i in range(n):
-        ti = t + i * h
-        _stage_coeffs(coeffs, ti, s[0], s[2], p, kind, changes, table)
-        _derivative(s, u, coeffs, p, k1, aux)
-        for j in range(N):
-            x[j] = s[j] + 0.5 * h * k1[j]
-        _stage_coeffs(coeffs, ti + 0.5 * h, x[0], x[2], p, kind, changes, table)
-        _derivative(x, u, coeffs, p, k2, aux)
-        for j in range(N):
-            x[j] = s[j] + 0.5 * h * k2[j]
-        _stage_coeffs(coeffs, ti + 0.5 * h, x[0], x[2], p, kind, changes, table)
-        _derivative(x, u, coeffs, p, k3, aux)
-        for j in range(N):
-            x[j] = s[j] + h * k3[j]
-        _stage_coeffs(coeffs, ti + h, x[0], x[2], p, kind, changes, table)
-        _derivative(x, u, coeffs, p, k4, aux)
-        w = h / 6.0
-        s2 = np.empty(N)
-        for j in range(N):
-            s2[j] = s[j] + w * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-        s = s2
-    return s
+def pack(v: VehicleParams, M_inv, x, N0, k_s, c, u_floor: float) -> np.ndarray:
+    """The constants of the compiled derivative in the layout of ``vehicle._kernels``
+    (``P_*`` indices): the car, the inverse mass matrix, the four corners."""
+    p = np.empty(kernels.P_SIZE)
+    p[kernels.P_M], p[kernels.P_G], p[kernels.P_R], p[kernels.P_IW] = v.m, v.g, v.R, v.I_w
+    p[kernels.P_XG], p[kernels.P_ZG], p[kernels.P_UFLOOR] = v.x_G, v.z_G, u_floor
+    p[kernels.P_MINV:kernels.P_MINV + 9] = np.asarray(M_inv, dtype=float).ravel()
+    for start, values in ((kernels.P_CX, x), (kernels.P_CN0, N0), (kernels.P_CK, k_s),
+                          (kernels.P_CC, c)):
+        p[start:start + 4] = values
+    return p

@@ -1,0 +1,598 @@
+"""Compiled estimation: the prediction model (eq. 10) and the filter's arithmetic.
+
+Compiled code only; the Python API (:class:`~dcee_abs.estimation.DoubleCornerModel`,
+:class:`~dcee_abs.estimation.RegularizedParticleFilter` and its parts) sits in
+the modules beside this one and calls these kernels.  Sections:
+
+* particle layout and the model's packed constants (named indices);
+* the double-corner model: axle forces, sub-step counts, one period of eq. (10);
+* weights and moments: eqs. (17), (18), (22), reweighting, summaries;
+* resampling, regularisation (eqs. 20-22, one Cholesky factorisation), the
+  Metropolis-Hastings accept, the prior box, the likelihood (eq. 16) and the
+  innovation test.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .._kernels import exp
+from ..numerics import INLINE, KERNEL, SUMS
+from ..road._kernels import magic_formula_and_slope, slip, slip_per_spin
+from ..vehicle._kernels import brake, force_with_load_transfer, quasi_static_tyre_loads
+
+# ---------------------------------------------------------------- layouts
+#: Columns of a particle array ``[U, omega_f, omega_r, B, C, D, E]``.
+I_U, I_WF, I_WR, I_B, I_C, I_D, I_E = range(7)
+N_COLUMNS = 7
+
+#: Packed constants of the model (see ``DoubleCornerModel``), in this order:
+#: m [kg], g [m/s^2], R [m], I_w [kg m^2], lever_r = a - x_G [m],
+#: lever_f = x_G - b [m], L [m], h [m], u_floor [m/s], dt [s], step_ratio [-],
+#: step_ratio_below [m/s].
+(K_M, K_G, K_R, K_IW, K_LEVER_R, K_LEVER_F, K_L, K_H, K_UFLOOR, K_DT, K_RATIO,
+ K_RATIO_BELOW) = range(12)
+N_CONSTANTS = 12
+
+
+# ------------------------------------------------------ double-corner model
+@njit(**INLINE)
+def model_constants(p):
+    """The scalars the model's kernels need, as a tuple (values: loops see no aliasing)."""
+    return (p[K_R], p[K_UFLOOR], p[K_M] * p[K_G], p[K_LEVER_F], p[K_LEVER_R], p[K_L], p[K_H],
+            0.5 / p[K_L])
+
+
+@njit(**INLINE)
+def axle_forces(U, wf, wr, B, C, D, E, c):
+    """Forces of one particle: ``(kappa_f, kappa_r, Fz_f, Fz_r, Fx_f, Fx_r, dFx_f, dFx_r)``.
+
+    Eqs. (7)-(9) per wheel with the quasi-static loads of ``vehicle._kernels``
+    (the total force consistent with its own load transfer); ``dFx`` is
+    d(F_x)/d(omega) at fixed load (the load's own dependence is second order).
+    ``c`` is :func:`model_constants` of the packed parameters.
+    """
+    R, u_floor, mg, lever_f, lever_r, L, h, half_inv_L = c
+    kf = slip(wf, U, R, u_floor)                       # eq. (9), both wheels over U
+    kr = slip(wr, U, R, u_floor)
+    d_omega = slip_per_spin(U, R, u_floor)             # d kappa / d omega
+    mu_f, s_f = magic_formula_and_slope(kf, B, C, D, E)   # eq. (8)
+    mu_r, s_r = magic_formula_and_slope(kr, B, C, D, E)
+    F_X = force_with_load_transfer(mu_f, mu_r, mg, lever_f, lever_r, L, h)
+    Fz_f, Fz_r = quasi_static_tyre_loads(F_X, mg, lever_f, lever_r, h, half_inv_L)
+    Fz_f = max(Fz_f, 0.0)
+    Fz_r = max(Fz_r, 0.0)
+    return kf, kr, Fz_f, Fz_r, mu_f * Fz_f, mu_r * Fz_r, s_f * Fz_f * d_omega, s_r * Fz_r * d_omega
+
+
+@njit(**INLINE)
+def substep_count(U, B, C, D, p, substeps, max_substeps):
+    """Sub-steps one particle's wheel mode needs over a period: ``ceil(dt / (r tau))``
+    with ``tau = I_w max(U, U_floor) / (R^2 B C D F_z,max)`` and ``r`` the model's
+    ``step_ratio`` below ``step_ratio_below`` (else 1), clipped to
+    ``[substeps, max_substeps]``."""
+    Fz_max = p[K_M] * p[K_G] / 2.0   # a front tyre carrying all of its axle's share and more
+    ratio = p[K_RATIO] if U < p[K_RATIO_BELOW] else 1.0
+    # dt / (r tau) with one division: dt R^2 B C D F_z,max / (r I_w max(U, U_floor)).
+    steps = ((p[K_DT] * p[K_R] * p[K_R] * Fz_max * (B * C * D))
+             / (ratio * p[K_IW] * max(U, p[K_UFLOOR])))
+    need = math.ceil(steps) if steps > 0.0 else 1.0
+    return int(min(max(substeps, need), max_substeps))
+
+
+@njit(**KERNEL)
+def substep_counts(U, B, C, D, p, substeps, max_substeps, out):
+    for i in range(U.size):
+        out[i] = substep_count(U[i], B[i], C[i], D[i], p, substeps, max_substeps)
+
+
+@njit(**KERNEL)
+def forces(U, wf, wr, B, C, D, E, p, out):
+    """:func:`axle_forces` of each particle into ``out`` (8, n)."""
+    c = model_constants(p)
+    for i in range(U.size):
+        r = axle_forces(U[i], wf[i], wr[i], B[i], C[i], D[i], E[i], c)
+        for j in range(8):
+            out[j, i] = r[j]
+
+
+@njit(**KERNEL)
+def front_force_and_peak(U, wf, wr, B, C, D, E, p, F, F_star):
+    """``F = -F_xf`` and ``F* = D F_zf`` of each particle (columns in, columns out)."""
+    c = model_constants(p)
+    for i in range(U.size):
+        r = axle_forces(U[i], wf[i], wr[i], B[i], C[i], D[i], E[i], c)
+        F[i] = -r[4]
+        F_star[i] = D[i] * r[2]
+
+
+@njit(**INLINE)
+def _substep(U, wf, wr, B, C, D, E, u, h, k, R, inv_m, c):
+    """One linearly implicit sub-step of length ``h`` (``k = h / I_w``) for one particle."""
+    _, _, _, _, Fx_f, Fx_r, dFx_f, dFx_r = axle_forces(U, wf, wr, B, C, D, E, c)
+    bt, bs = brake(u, wf)
+    # Linearly implicit Euler in the wheel spins (eq. 10).
+    gf = -bt - R * Fx_f
+    jf = -bs - R * dFx_f
+    gr = -R * Fx_r
+    jr = -R * dFx_r
+    # Implicit only along stable directions (j < 0); explicit past the peak.
+    wf = wf + k * gf / max(1.0 - k * jf, 1.0)
+    wr = wr + k * gr / max(1.0 - k * jr, 1.0)
+    U = U + h * 2.0 * (Fx_f + Fx_r) * inv_m
+    return U, wf, wr
+
+
+@njit(**INLINE)
+def _sweep(U, wf, wr, B, C, D, E, u, hs, active, R, inv_Iw, inv_m, c):
+    """One sub-step of particles ``0 .. active - 1`` (step ``hs[i]`` each).
+
+    The loop runs over the two halves side by side: one sub-step is a long chain
+    of dependent operations, and two independent chains per iteration keep the
+    vector units busier (about 10 % faster here; used only for the further
+    sub-steps at low speed, because each copy of the loop adds about 10 s to the
+    first compilation).
+    """
+    half = active // 2
+    for j in range(half):
+        k = j + half
+        a0, a1, a2 = _substep(U[j], wf[j], wr[j], B[j], C[j], D[j], E[j], u[j],
+                              hs[j], hs[j] * inv_Iw, R, inv_m, c)
+        b0, b1, b2 = _substep(U[k], wf[k], wr[k], B[k], C[k], D[k], E[k], u[k],
+                              hs[k], hs[k] * inv_Iw, R, inv_m, c)
+        U[j], wf[j], wr[j] = a0, a1, a2
+        U[k], wf[k], wr[k] = b0, b1, b2
+    for j in range(2 * half, active):
+        U[j], wf[j], wr[j] = _substep(U[j], wf[j], wr[j], B[j], C[j], D[j], E[j], u[j],
+                                      hs[j], hs[j] * inv_Iw, R, inv_m, c)
+
+
+@njit(**KERNEL)
+def advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps):
+    """One control period of eq. (10) for every particle, in place on the state columns.
+
+    ``u`` (n,) or (1,): brake torque per front wheel of each particle, or one
+    for all [N m].  Each particle takes the sub-steps its own wheel mode needs
+    (:func:`substep_count`).  The first sub-step is one vectorised loop over all
+    particles; the particles that need more are then gathered, most sub-steps
+    first, so that each further sub-step is a contiguous loop over those still
+    moving.
+    """
+    n = U.size
+    if u.size != n:
+        u = np.full(n, u[0])
+    R, inv_m, I_w, dt = p[K_R], 1.0 / p[K_M], p[K_IW], p[K_DT]
+    inv_Iw = 1.0 / I_w
+    c = model_constants(p)
+    n_sub = np.empty(n, dtype=np.int64)
+    hs = np.empty(n)
+    count = np.zeros(max_substeps + 1, dtype=np.int64)
+    for i in range(n):
+        n_sub[i] = substep_count(U[i], B[i], C[i], D[i], p, substeps, max_substeps)
+    for i in range(n):
+        hs[i] = dt / n_sub[i]
+        count[n_sub[i]] += 1
+    for i in range(n):             # first sub-step of every particle: vectorised
+        U[i], wf[i], wr[i] = _substep(U[i], wf[i], wr[i], B[i], C[i], D[i], E[i], u[i],
+                                      hs[i], hs[i] * inv_Iw, R, inv_m, c)
+    more = n - count[1]
+    if more == 0:
+        return
+    # The rest, ordered by decreasing sub-step count (counting sort).
+    start = np.zeros(max_substeps + 2, dtype=np.int64)
+    pos = 0
+    for s in range(max_substeps, 1, -1):
+        start[s] = pos
+        pos += count[s]
+    order = np.empty(more, dtype=np.int64)
+    for i in range(n):
+        if n_sub[i] > 1:
+            order[start[n_sub[i]]] = i
+            start[n_sub[i]] += 1
+    Us, wfs, wrs, us, hh = np.empty(more), np.empty(more), np.empty(more), np.empty(more), np.empty(more)
+    Bs, Cs, Ds, Es = np.empty(more), np.empty(more), np.empty(more), np.empty(more)
+    for j in range(more):
+        i = order[j]
+        Us[j], wfs[j], wrs[j], us[j], hh[j] = U[i], wf[i], wr[i], u[i], hs[i]
+        Bs[j], Cs[j], Ds[j], Es[j] = B[i], C[i], D[i], E[i]
+    active = more
+    for s in range(2, n_sub[order[0]] + 1):
+        while active > 0 and n_sub[order[active - 1]] < s:
+            active -= 1
+        _sweep(Us, wfs, wrs, Bs, Cs, Ds, Es, us, hh, active, R, inv_Iw, inv_m, c)
+    for j in range(more):
+        i = order[j]
+        U[i], wf[i], wr[i] = Us[j], wfs[j], wrs[j]
+
+
+@njit(**KERNEL)
+def columns(values, repeat=1):
+    """The seven columns of a particle array, as seven separate contiguous arrays.
+
+    With ``repeat`` > 1 the particles are stacked that many times (block after block).
+    """
+    n = values.shape[0]
+    U, wf, wr = np.empty(n * repeat), np.empty(n * repeat), np.empty(n * repeat)
+    B, C, D, E = np.empty(n * repeat), np.empty(n * repeat), np.empty(n * repeat), np.empty(n * repeat)
+    for r in range(repeat):
+        for i in range(n):
+            k = r * n + i
+            U[k], wf[k], wr[k] = values[i, I_U], values[i, I_WF], values[i, I_WR]
+            B[k], C[k], D[k], E[k] = values[i, I_B], values[i, I_C], values[i, I_D], values[i, I_E]
+    return U, wf, wr, B, C, D, E
+
+
+@njit(**KERNEL)
+def force_and_peak(values, p, F, F_star):
+    """:func:`front_force_and_peak` of a particle array ``(n, 7)``."""
+    U, wf, wr, B, C, D, E = columns(values)
+    front_force_and_peak(U, wf, wr, B, C, D, E, p, F, F_star)
+
+
+@njit(**KERNEL)
+def predict(values, u, p, substeps, max_substeps, out):
+    """One period of eq. (10) for a particle array ``(n, 7)`` into ``out``."""
+    U, wf, wr, B, C, D, E = columns(values)
+    advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps)
+    for i in range(values.shape[0]):
+        out[i, I_U], out[i, I_WF], out[i, I_WR] = U[i], wf[i], wr[i]
+        out[i, I_B], out[i, I_C], out[i, I_D], out[i, I_E] = B[i], C[i], D[i], E[i]
+
+
+@njit(**KERNEL)
+def predicted_force_and_peak(values, u, p, substeps, max_substeps, F, F_star):
+    """Each of ``M`` particles predicted one period under each of ``A`` torques; the
+    front force and peak of each, action-major into ``F``, ``F_star`` ``(A M,)``."""
+    A, M = u.size, values.shape[0]
+    U, wf, wr, B, C, D, E = columns(values, A)        # action-major copies of the M particles
+    u_all = np.empty(A * M)
+    for a in range(A):
+        u_all[a * M:(a + 1) * M] = u[a]
+    advance(U, wf, wr, B, C, D, E, u_all, p, substeps, max_substeps)
+    front_force_and_peak(U, wf, wr, B, C, D, E, p, F, F_star)
+
+
+# ------------------------------------------------------- weights, moments
+@njit(**KERNEL)
+def weighted_mean_into(values, weights, out):
+    """Eq. (17): ``out[j] += sum_i w_i values[i, j]`` (``out`` zeroed by the caller)."""
+    n, d = values.shape
+    for i in range(n):
+        for j in range(d):
+            out[j] += weights[i] * values[i, j]
+
+
+@njit(**KERNEL)
+def weighted_moments(values, weights, mean, var):
+    """Weighted mean (eq. 17) and variance ``sum_i w_i (x_i - mean)^2`` per column
+    of normalised weights, into ``mean`` and ``var`` ``(d,)``."""
+    n, d = values.shape
+    mean[:] = 0.0
+    weighted_mean_into(values, weights, mean)
+    var[:] = 0.0
+    for i in range(n):
+        for j in range(d):
+            e = values[i, j] - mean[j]
+            var[j] += weights[i] * e * e
+
+
+@njit(**SUMS)
+def weighted_mean_cov(values, weights):
+    """Weighted mean ``(d,)`` and covariance ``(d, d)`` of eq. (22).
+
+    ``S = n/(n-1) (1 / sum w) sum_i w_i (x_i - mu)(x_i - mu)^T``.  The means in
+    one pass over the rows (eq. 17, divided by the total weight), then the
+    deviations as columns, so that each of the ``d (d + 1) / 2`` sums is a
+    contiguous loop the compiler vectorises (the sums may be reordered:
+    rounding only).
+    """
+    n, d = values.shape
+    tot = 0.0
+    for i in range(n):
+        tot += weights[i]
+    mean = np.zeros(d)
+    weighted_mean_into(values, weights, mean)
+    mean /= tot
+    dev = np.empty((d, n))
+    for i in range(n):
+        for j in range(d):
+            dev[j, i] = values[i, j] - mean[j]
+    f = n / (n - 1.0) / tot
+    cov = np.empty((d, d))
+    for j in range(d):
+        a = dev[j]
+        for k in range(j + 1):
+            b = dev[k]
+            acc = 0.0
+            for i in range(n):
+                acc += weights[i] * a[i] * b[i]
+            cov[j, k] = cov[k, j] = acc * f
+    return mean, cov
+
+
+@njit(**INLINE)
+def effective_sample_size(w):
+    """Eq. (18): ``N_eff = 1 / sum w_i^2`` of normalised weights."""
+    sq = 0.0
+    for i in range(w.size):
+        sq += w[i] * w[i]
+    return 1.0 / sq
+
+
+@njit(**KERNEL)
+def effective_sample_size_of(w):
+    """:func:`effective_sample_size`, callable from Python."""
+    return effective_sample_size(w)
+
+
+@njit(**KERNEL)
+def reweight(log_w, loglik, w):
+    """Add ``loglik`` to the log-weights, normalise them, and write the weights.
+
+    Non-finite log-likelihoods count as impossible (``-inf``); if every particle
+    is impossible the weights go back to uniform.  Returns ``N_eff`` (eq. 18).
+    """
+    n = log_w.size
+    m = -np.inf
+    for i in range(n):
+        lik = loglik[i]
+        log_w[i] += lik if math.isfinite(lik) else -np.inf
+    for i in range(n):
+        m = max(m, log_w[i])
+    if not math.isfinite(m):                         # every particle impossible
+        log_w[:] = 0.0
+        m = 0.0
+    for i in range(n):            # exponentials in a loop of their own: vectorised
+        w[i] = exp(log_w[i] - m)
+    total = 0.0
+    for i in range(n):
+        total += w[i]
+    lse = m + math.log(total)
+    inv = 1.0 / total
+    for i in range(n):
+        log_w[i] -= lse
+        w[i] *= inv
+    return effective_sample_size(w)
+
+
+@njit(**KERNEL)
+def summarise(values, w, mean, std, minimum, maximum):
+    """Weighted mean and standard deviation, smallest and largest value per column."""
+    n, d = values.shape
+    var = np.empty(d)
+    weighted_moments(values, w, mean, var)
+    minimum[:] = np.inf
+    maximum[:] = -np.inf
+    for i in range(n):
+        for j in range(d):
+            x = values[i, j]
+            minimum[j] = min(minimum[j], x)
+            maximum[j] = max(maximum[j], x)
+    for j in range(d):
+        std[j] = math.sqrt(max(var[j], 0.0))
+
+
+@njit(**KERNEL)
+def take_rows(values, idx, out):
+    """``out[i] = values[idx[i]]``; False (and ``out`` partly written) for an index
+    outside the array."""
+    n = values.shape[0]
+    for i in range(idx.size):
+        if idx[i] < 0 or idx[i] >= n:
+            return False
+        for j in range(values.shape[1]):
+            out[i, j] = values[idx[i], j]
+    return True
+
+
+# ------------------------------------------------------------- resampling
+@njit(**KERNEL)
+def inverse_cdf(weights, points, out):
+    """For each point in ``[0, 1)`` the particle whose share of the cumulative weight
+    holds it (numpy's ``searchsorted(cdf, points, side="right")``, the last
+    cumulative weight forced to 1)."""
+    n = weights.size
+    cdf = np.empty(n)
+    acc = 0.0
+    for i in range(n):
+        acc += weights[i]
+        cdf[i] = acc
+    cdf[n - 1] = 1.0
+    ordered = True
+    for j in range(1, points.size):
+        if points[j] < points[j - 1]:
+            ordered = False
+            break
+    if ordered:                    # stratified and systematic points: one merge pass
+        i = 0
+        for j in range(points.size):
+            while i < n - 1 and cdf[i] <= points[j]:
+                i += 1
+            out[j] = i
+        return
+    for j in range(points.size):
+        lo, hi = 0, n
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if cdf[mid] <= points[j]:
+                lo = mid + 1
+            else:
+                hi = mid
+        out[j] = min(lo, n - 1)
+
+
+@njit(**KERNEL)
+def stratified(weights, rng, out):
+    """Stratified resampling into ``out`` (m,): the points ``(j + U_j) / m`` drawn
+    from ``rng`` in compiled code, the same numbers as
+    ``(np.arange(m) + rng.random(m)) / m``."""
+    m = out.size
+    points = np.empty(m)
+    for j in range(m):
+        points[j] = (j + rng.random()) / m
+    inverse_cdf(weights, points, out)
+
+
+# --------------------------------------------------------- regularisation
+@njit(**INLINE)
+def cholesky_lower(S, D):
+    """Lower-triangular ``D`` with ``D D^T = S`` (Cholesky-Banachiewicz); False if ``S``
+    is not positive definite (or not finite).  For the filter's few dozen entries
+    a compiled loop costs less than the call into LAPACK."""
+    d = S.shape[0]
+    D[:] = 0.0
+    for i in range(d):
+        for j in range(i + 1):
+            acc = S[i, j]
+            for k in range(j):
+                acc -= D[i, k] * D[j, k]
+            if i == j:
+                if not acc > 0.0:
+                    return False
+                D[i, i] = math.sqrt(acc)
+            else:
+                D[i, j] = acc / D[j, j]
+    return True
+
+
+@njit(**KERNEL)
+def cholesky(S, D):
+    """:func:`cholesky_lower`, callable from Python."""
+    return cholesky_lower(S, D)
+
+
+@njit(**KERNEL)
+def jitter_covariance(values, S, h, absolute, relative, out):
+    """``h^2 S + diag(extra^2)`` of eq. (20) with floors: ``extra^2 = max(floor^2 -
+    h^2 S_jj, 0)``, the floor the larger of ``absolute`` and ``relative`` times
+    the column's mean magnitude."""
+    n, d = values.shape
+    mean = np.zeros(d)
+    if relative.any():
+        for i in range(n):
+            for j in range(d):
+                mean[j] += values[i, j]
+        mean /= n
+    h2 = h * h
+    for j in range(d):
+        for k in range(d):
+            out[j, k] = h2 * S[j, k]
+    for j in range(d):
+        floor = max(absolute[j], relative[j] * abs(mean[j]))
+        out[j, j] += max(floor * floor - max(out[j, j], 0.0), 0.0)
+
+
+@njit(**KERNEL)
+def add_correlated_normals(values, factor, rng, out):
+    """``out = values + eps @ factor.T``, ``eps ~ N(0, I)`` drawn row by row from
+    ``rng`` (numpy's order), kept as columns so that each product term is a
+    contiguous loop over the particles (vectorised)."""
+    n, d = values.shape
+    eps = np.empty((d, n))
+    acc = np.empty((d, n))
+    for i in range(n):
+        for j in range(d):
+            eps[j, i] = rng.standard_normal()
+            acc[j, i] = values[i, j]
+    for k in range(d):
+        a = acc[k]
+        for j in range(d):
+            f = factor[k, j]
+            if f != 0.0:                      # the factor is usually triangular
+                e = eps[j]
+                for i in range(n):
+                    a[i] += f * e[i]
+    for i in range(n):
+        for k in range(d):
+            out[i, k] = acc[k, i]
+
+
+# ------------------------------------------- move, prior, likelihood, trigger
+@njit(**KERNEL)
+def mh_accept(values, proposals, cur, new, u, ok, out, accept):
+    """Accept where ``u < pi(chi*) / pi(chi) = exp(log pi(chi*) - log pi(chi))`` and the
+    proposal is allowed; selects, not branches (the loop vectorises)."""
+    n, d = values.shape
+    for i in range(n):
+        accept[i] = ok[i] & (u[i] < exp(new[i] - cur[i]))
+    for i in range(n):
+        a = accept[i]
+        for j in range(d):
+            out[i, j] = proposals[i, j] if a else values[i, j]
+
+
+@njit(**KERNEL)
+def inside_box(values, lo, hi, out):
+    """Whether each particle's ``[B, C, D, E]`` lies in ``[lo, hi]``."""
+    for i in range(values.shape[0]):
+        ok = True
+        for j in range(4):
+            x = values[i, I_B + j]
+            ok = ok & (lo[j] <= x) & (x <= hi[j])        # no short cut: no branches
+        out[i] = ok
+
+
+@njit(**KERNEL)
+def physical(values, out):
+    """Whether each particle's parameters are physical: ``B > 0, 0 < C <= 2, D > 0``."""
+    for i in range(values.shape[0]):
+        B, C, D = values[i, I_B], values[i, I_C], values[i, I_D]
+        out[i] = (B > 0.0) & (C > 0.0) & (C <= 2.0) & (D > 0.0)
+
+
+@njit(**KERNEL)
+def gaussian_log_likelihood(states, y, inv_var, out):
+    """Eq. (16) up to a constant: ``-1/2 sum_j (x_ij - y_j)^2 / var_j``; a non-finite
+    component of ``y`` is left out."""
+    w = np.empty(3)
+    yy = np.empty(3)
+    for j in range(3):
+        ok = math.isfinite(y[j])
+        w[j] = inv_var[j] if ok else 0.0
+        yy[j] = y[j] if ok else 0.0
+    for i in range(states.shape[0]):
+        acc = 0.0
+        for j in range(3):
+            r = states[i, j] - yy[j]
+            acc += r * r * w[j]
+        out[i] = -0.5 * acc
+
+
+@njit(**KERNEL)
+def normalised_innovation(states, weights, y, variance):
+    """``nu^T (P_y + R)^-1 nu``, scaled to 3 components, over the finite entries of ``y``.
+
+    ``P_y`` is the weighted covariance (eq. 22) of the predicted states ``(n, 3)``,
+    ``R = diag(variance)``, ``nu = y - E[x_pred]``; NaN when no entry is finite
+    or the covariance is not positive definite.
+    """
+    mean, full = weighted_mean_cov(states, weights)
+    idx = np.empty(3, dtype=np.int64)
+    k = 0
+    for j in range(3):
+        if math.isfinite(y[j]):
+            idx[k] = j
+            k += 1
+    if k == 0:
+        return np.nan
+    cov, nu = np.empty((k, k)), np.empty(k)
+    for a in range(k):
+        for b in range(k):
+            cov[a, b] = full[idx[a], idx[b]]
+        cov[a, a] += variance[idx[a]]
+        nu[a] = y[idx[a]] - mean[idx[a]]
+    L = np.empty((k, k))
+    if not cholesky_lower(cov, L):
+        return np.nan
+    q = 0.0                     # z = L^-1 nu, and nu^T cov^-1 nu = z^T z
+    z = np.empty(k)
+    for a in range(k):
+        acc = nu[a]
+        for c in range(a):
+            acc -= L[a, c] * z[c]
+        z[a] = acc / L[a, a]
+        q += z[a] * z[a]
+    return q / k * 3.0
