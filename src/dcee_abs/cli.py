@@ -8,17 +8,20 @@ gets one line on stderr naming the bad value and exit status 2.
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import math
 import sys
 
 from . import __version__
-from .control import CONTROLLERS, make_controller
+from .control import CONTROLLERS, DCEEController, make_controller
 from .errors import InputError
 from .road import DistanceSwitchRoad, TimeSwitchRoad, parse_road, parse_surface
 
 #: Particles of ``--observer rpf`` unless ``--particles`` says otherwise.
 DEFAULT_PARTICLES = 1000
+#: Particles of DCEE's own filter unless ``--particles`` says otherwise.
+DCEE_PARTICLES = inspect.signature(DCEEController).parameters["particles"].default
 #: Retrogressive trigger unless ``--trigger`` says otherwise.
 DEFAULT_TRIGGER = "innovation"
 
@@ -127,7 +130,8 @@ def _build_parser() -> argparse.ArgumentParser:
     est = run.add_argument_group("estimator beside the controller")
     est.add_argument("--observer", choices=("rpf",), help="run the regularised particle filter")
     est.add_argument("--particles", type=_positive_int("particle count"), default=None,
-                     help=f"particles of the filter (default {DEFAULT_PARTICLES})")
+                     help=f"particles of the filter (default {DEFAULT_PARTICLES} for --observer "
+                          f"rpf, {DCEE_PARTICLES} in DCEE)")
     est.add_argument("--no-retrogressive", action="store_true",
                      help="switch retrogressive resampling off")
     est.add_argument("--trigger", choices=("innovation", "peak-force"), default=None,

@@ -468,12 +468,12 @@ def test_relative_floor_scales_with_the_mean_and_the_larger_floor_applies():
     assert sd[5] == pytest.approx(0.01, rel=0.02)
 
 
-def test_eq_22_kernel_on_a_column_view_is_the_covariance_of_the_copy():
+def test_eq_22_kernel_on_leading_columns_is_the_covariance_of_the_copy():
     from dcee_abs.estimation._kernels import weighted_mean_cov
     rng = np.random.default_rng(10)
     full = rng.normal([20.0, 60.0, 68.0, 10, 1.5, 1, 0], [0.3, 2.0, 0.5, 1, 0.1, 0.1, 1], (500, 7))
     w = rng.random(500)
-    mean, cov = weighted_mean_cov(full[:, :3], w)               # a strided view
+    mean, cov = weighted_mean_cov(full, w, 3)                   # the leading three columns
     assert np.allclose(mean, (w / w.sum()) @ full[:, :3], rtol=1e-13)
     dev = full[:, :3] - mean
     by_hand = 500 / 499 * (dev.T * w) @ dev / w.sum()

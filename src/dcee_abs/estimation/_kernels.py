@@ -280,22 +280,24 @@ def weighted_moments(values, weights, mean, var):
 
 
 @njit(**SUMS)
-def weighted_mean_cov(values, weights):
-    """Weighted mean ``(d,)`` and covariance ``(d, d)`` of eq. (22).
+def weighted_mean_cov(values, weights, d):
+    """Weighted mean ``(d,)`` and covariance ``(d, d)`` of eq. (22), of the first ``d``
+    columns of ``values``.
 
     ``S = n/(n-1) (1 / sum w) sum_i w_i (x_i - mu)(x_i - mu)^T``.  The means in
     one pass over the rows (eq. 17, divided by the total weight), then the
     deviations as columns, so that each of the ``d (d + 1) / 2`` sums is a
     contiguous loop the compiler vectorises (the sums may be reordered:
-    rounding only).
+    rounding only).  (Leading columns of the whole array rather than a view:
+    one compiled version serves the filter's covariance and the innovation test.)
     """
-    n, d = values.shape
+    n = values.shape[0]
     tot = 0.0
     for i in range(n):
         tot += weights[i]
-    mean = np.zeros(d)
+    mean = np.zeros(values.shape[1])
     weighted_mean_into(values, weights, mean)
-    mean /= tot
+    mean = mean[:d] / tot
     dev = np.empty((d, n))
     for i in range(n):
         for j in range(d):
@@ -562,14 +564,15 @@ def gaussian_log_likelihood(states, y, inv_var, out):
 
 
 @njit(**KERNEL)
-def normalised_innovation(states, weights, y, variance):
+def normalised_innovation(values, weights, y, variance):
     """``nu^T (P_y + R)^-1 nu``, scaled to 3 components, over the finite entries of ``y``.
 
-    ``P_y`` is the weighted covariance (eq. 22) of the predicted states ``(n, 3)``,
-    ``R = diag(variance)``, ``nu = y - E[x_pred]``; NaN when no entry is finite
-    or the covariance is not positive definite.
+    ``P_y`` is the weighted covariance (eq. 22) of the predicted states, the first
+    three columns of the particles ``values`` ``(n, 7)``; ``R = diag(variance)``,
+    ``nu = y - E[x_pred]``; NaN when no entry is finite or the covariance is not
+    positive definite.
     """
-    mean, full = weighted_mean_cov(states, weights)
+    mean, full = weighted_mean_cov(values, weights, 3)
     idx = np.empty(3, dtype=np.int64)
     k = 0
     for j in range(3):

@@ -29,7 +29,7 @@ overshoots, so each particle takes the sub-steps its own wheel mode needs:
 enough for ``h <= r tau_i`` with ``r = step_ratio`` below ``step_ratio_below``
 (2 below 1 m/s by default) and ``r = 1`` above (at least ``substeps``, at most
 ``max_substeps``).  (Before version 0.3 the step was ``h <= tau_i`` at every
-speed; ``docs/substep_results.md`` has the one-period error of the wheel speed
+speed; ``docs/results/substep.md`` has the one-period error of the wheel speed
 under each rule, measured on the filter's own particle clouds.)  The compiled
 code is in :mod:`dcee_abs.estimation._kernels`.
 """
@@ -101,7 +101,7 @@ class DoubleCornerModel:
     step_ratio : float
         Longest sub-step in units of the particle's wheel time constant ``tau``
         (module doc) below ``step_ratio_below``; above it the sub-step is at most
-        ``tau``.  2 by default (``docs/substep_results.md`` has the one-period
+        ``tau``.  2 by default (``docs/results/substep.md`` has the one-period
         errors of 1 and 2 and why only at low speed).
     step_ratio_below : float
         Speed under which ``step_ratio`` applies [m/s] (default 1).

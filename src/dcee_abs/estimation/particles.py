@@ -138,7 +138,7 @@ def weighted_covariance(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
     weights = np.ascontiguousarray(weights, dtype=float)
     if values.ndim != 2 or weights.shape != (values.shape[0],):
         raise ValueError(f"values {values.shape} and weights {weights.shape} do not match")
-    return kernels.weighted_mean_cov(values, weights)[1]
+    return kernels.weighted_mean_cov(values, weights, values.shape[1])[1]
 
 
 def take_rows(values: np.ndarray, idx: np.ndarray) -> np.ndarray:

@@ -93,9 +93,11 @@ class InnovationTrigger:
         self._quiet = self.refractory_steps
         self._limit = chi2_upper_quantile(self.alpha, 3 * self.window)
 
-    def fires(self, P: float, *, states: np.ndarray, weights: np.ndarray, y: np.ndarray,
+    def fires(self, P: float, *, values: np.ndarray, weights: np.ndarray, y: np.ndarray,
               variance: np.ndarray, **_) -> bool:
-        nis = kernels.normalised_innovation(states, weights, y, variance)
+        """Whether to reset, given the predicted particles ``values`` ``(n, 7)`` (states in
+        the first three columns), their weights, the measurement and its noise variances."""
+        nis = kernels.normalised_innovation(values, weights, y, variance)
         if nis != nis:                      # no usable component
             return False
         self._nis.append(nis)

@@ -1,6 +1,6 @@
 """DCEE against the extremum-seeking baselines and the oracle (Section V-C, issue 5).
 
-``python -m dcee_abs.experiments.comparison --out docs/comparison_results.md``
+``python -m dcee_abs.experiments.comparison --out docs/results/comparison.md``
 brakes every controller from 20 m/s on dry, wet and snow over several seeds and
 puts the paper's relative figures beside ours.  Every number is measured here.
 """

@@ -1,10 +1,10 @@
 """The DCEE study of issue 4: settings, then the acceptance runs at the defaults.
 
-``python -m dcee_abs.experiments.dcee_study --part settings --out docs/dcee_settings.md``
+``python -m dcee_abs.experiments.dcee_study --part settings --out docs/results/dcee_settings.md``
 varies one setting at a time from the defaults (particles, action set, M, cost
 form, roughening, retrogressive trigger) on dry, wet and snow from 20 m/s.
 
-``python -m dcee_abs.experiments.dcee_study --part show --out docs/dcee_results.md``
+``python -m dcee_abs.experiments.dcee_study --part show --out docs/results/dcee.md``
 runs the defaults: fixed surfaces, dry to wet in time and in distance, the speed
 sweep 10-100 mph on dry, and prints the paper's headline beside ours.
 

@@ -1,6 +1,6 @@
 """The estimator study of issue 3: accuracy and cost of the RPF against particle count.
 
-Run ``python -m dcee_abs.experiments.estimator_study --out docs/estimator_results.md``
+Run ``python -m dcee_abs.experiments.estimator_study --out docs/results/estimator.md``
 (about 15 minutes on two cores).  Every figure is measured here, from seeds
 0..N-1; nothing is typed in.
 
@@ -61,7 +61,7 @@ def _pct(x):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="docs/estimator_results.md")
+    ap.add_argument("--out", default="docs/results/estimator.md")
     ap.add_argument("--particles", type=int, nargs="+", default=[250, 1000, 4000])
     ap.add_argument("--seeds-a", type=int, default=20)
     ap.add_argument("--seeds", type=int, default=5)

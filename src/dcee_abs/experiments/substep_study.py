@@ -1,6 +1,6 @@
 """How long the filter model's sub-steps may be: ``step_ratio`` 1 against 2.
 
-``python -m dcee_abs.experiments.substep_study --out docs/substep_results.md``
+``python -m dcee_abs.experiments.substep_study --out docs/results/substep.md``
 
 1. **One-period error on the filter's own particles.** DCEE runs 20 m/s stops
    (dry, wet, snow; seeds 0-1); whenever the filter's mean speed first falls
