@@ -257,12 +257,13 @@ def predicted_force_and_peak(values, u, p, substeps, max_substeps, F, F_star):
 
 # ------------------------------------------------------- weights, moments
 @njit(**KERNEL)
-def weighted_mean_into(values, weights, out):
-    """Eq. (17): ``out[j] += sum_i w_i values[i, j]`` (``out`` zeroed by the caller)."""
-    n, d = values.shape
+def weighted_mean_into(values, weights, out, first):
+    """Eq. (17): ``out[j] += sum_i w_i values[i, first + j]`` for the ``out.size``
+    columns from ``first`` (``out`` zeroed by the caller)."""
+    n, d = values.shape[0], out.size
     for i in range(n):
         for j in range(d):
-            out[j] += weights[i] * values[i, j]
+            out[j] += weights[i] * values[i, first + j]
 
 
 @njit(**KERNEL)
@@ -271,7 +272,7 @@ def weighted_moments(values, weights, mean, var):
     of normalised weights, into ``mean`` and ``var`` ``(d,)``."""
     n, d = values.shape
     mean[:] = 0.0
-    weighted_mean_into(values, weights, mean)
+    weighted_mean_into(values, weights, mean, 0)
     var[:] = 0.0
     for i in range(n):
         for j in range(d):
@@ -295,9 +296,9 @@ def weighted_mean_cov(values, weights, d):
     tot = 0.0
     for i in range(n):
         tot += weights[i]
-    mean = np.zeros(values.shape[1])
-    weighted_mean_into(values, weights, mean)
-    mean = mean[:d] / tot
+    mean = np.zeros(d)
+    weighted_mean_into(values, weights, mean, 0)
+    mean /= tot
     dev = np.empty((d, n))
     for i in range(n):
         for j in range(d):

@@ -61,14 +61,11 @@ class Posterior:
         The particles themselves (the filter's own array: do not modify).
     """
 
-    def __init__(self, values: np.ndarray, weights: np.ndarray, particles: ParticleSet,
-                 mean: np.ndarray | None = None) -> None:
+    def __init__(self, values: np.ndarray, weights: np.ndarray, particles: ParticleSet) -> None:
         self._values = values            # this step's array: the filter makes a new one each step
         self.weights = weights
         self.particles = particles
         self.n_eff = effective_sample_size(weights)
-        if mean is not None:             # already known (eq. 17 of these values and weights)
-            self.__dict__["mean"] = mean
 
     @cached_property
     def mean(self) -> np.ndarray:
@@ -236,25 +233,27 @@ class RegularizedParticleFilter:
         if usable.any():
             loglik = self.likelihood.log_likelihood(ps.values[:, :3], y)
             n_eff = kernels.reweight(ps.log_weights, loglik, w)
-            mean = weighted_mean(ps.values, w)                  # eq. (17)
-            K_o = self.threshold.gain(float(mean[COL["D"]]))    # eq. (19)
+            K_o = self.threshold.gain(self._mean_D(w))          # eq. (19)
             if n_eff <= K_o * self.n:
                 acceptance = self._resample_move(y, w, loglik)
                 resampled = True
                 w = np.full(self.n, 1.0 / self.n)
-                mean = None                                     # of the new particles: later
         else:
             self._missing += 1
             n_eff = kernels.reweight(ps.log_weights, np.zeros(self.n), w)
-            mean = weighted_mean(ps.values, w)
-            K_o = self.threshold.gain(float(mean[COL["D"]]))
+            K_o = self.threshold.gain(self._mean_D(w))
         self._w = w
-        post = self._post = Posterior(self.particles.values, w, self.particles, mean)
+        post = self._post = Posterior(self.particles.values, w, self.particles)
         self._diag = {"n_eff": n_eff, "K_o": K_o, "resampled": float(resampled),
                       "acceptance": acceptance, "P": 0.0 if P is None or P != P else P,
                       "reset": float(reset), "resets": float(self._resets),
                       "missing": float(self._missing)}
         return post
+
+    def _mean_D(self, w: np.ndarray) -> float:
+        """``E[D]`` under the weights ``w`` (eq. 17 on the D column)."""
+        d = COL["D"]
+        return float(weighted_mean(self.particles.values, w, slice(d, d + 1))[0])
 
     def _resample_move(self, y: np.ndarray, w: np.ndarray, loglik: np.ndarray) -> float:
         ps = self.particles
