@@ -261,7 +261,14 @@ def weighted_mean_into(values, weights, out, first):
     """Eq. (17): ``out[j] += sum_i w_i values[i, first + j]`` for the ``out.size``
     columns from ``first`` (``out`` zeroed by the caller)."""
     n, d = values.shape[0], out.size
-    for i in range(n):
+    if d <= 2:                 # a column or two: each sum in a register, one pass each
+        for j in range(d):
+            acc = out[j]
+            for i in range(n):
+                acc += weights[i] * values[i, first + j]
+            out[j] = acc
+        return
+    for i in range(n):         # more: one pass over the rows (the same sums, in the same order)
         for j in range(d):
             out[j] += weights[i] * values[i, first + j]
 

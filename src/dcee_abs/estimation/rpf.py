@@ -61,11 +61,12 @@ class Posterior:
         The particles themselves (the filter's own array: do not modify).
     """
 
-    def __init__(self, values: np.ndarray, weights: np.ndarray, particles: ParticleSet) -> None:
+    def __init__(self, values: np.ndarray, weights: np.ndarray, particles: ParticleSet,
+                 n_eff: float | None = None) -> None:
         self._values = values            # this step's array: the filter makes a new one each step
         self.weights = weights
         self.particles = particles
-        self.n_eff = effective_sample_size(weights)
+        self.n_eff = effective_sample_size(weights) if n_eff is None else n_eff
 
     @cached_property
     def mean(self) -> np.ndarray:
@@ -243,7 +244,8 @@ class RegularizedParticleFilter:
             n_eff = kernels.reweight(ps.log_weights, np.zeros(self.n), w)
             K_o = self.threshold.gain(self._mean_D(w))
         self._w = w
-        post = self._post = Posterior(self.particles.values, w, self.particles)
+        post = self._post = Posterior(self.particles.values, w, self.particles,
+                                      None if resampled else n_eff)
         self._diag = {"n_eff": n_eff, "K_o": K_o, "resampled": float(resampled),
                       "acceptance": acceptance, "P": 0.0 if P is None or P != P else P,
                       "reset": float(reset), "resets": float(self._resets),
@@ -252,8 +254,9 @@ class RegularizedParticleFilter:
 
     def _mean_D(self, w: np.ndarray) -> float:
         """``E[D]`` under the weights ``w`` (eq. 17 on the D column)."""
-        d = COL["D"]
-        return float(weighted_mean(self.particles.values, w, slice(d, d + 1))[0])
+        out = np.zeros(1)
+        kernels.weighted_mean_into(self.particles.values, w, out, COL["D"])
+        return float(out[0])
 
     def _resample_move(self, y: np.ndarray, w: np.ndarray, loglik: np.ndarray) -> float:
         ps = self.particles
