@@ -148,3 +148,43 @@ def test_command_line_and_campaign_reject_a_road_alike(road, tmp_path, capsys):
     assert message in str(camp.value)
     assert main(["sweep", str(path), "--out", str(tmp_path / "o")]) == 2
     assert message in capsys.readouterr().err
+
+
+TIR = str(__import__("pathlib").Path(__file__).parent / "fixtures" / "tir" / "Sedan_Pac02Tire.tir")
+
+
+def test_tyre_command_table_json_and_plot(tmp_path, capsys):
+    assert main(["tyre", TIR, "--json"]) == 0
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["format"] == "MF 5.2" and len(obj["loads"]) == 10
+    peaks = [r["peak_friction"] for r in obj["loads"]]
+    assert all(a > b for a, b in zip(peaks, peaks[1:]))          # grip falls with load
+    assert main(["tyre", TIR, "--road-mu", "0.6", "--out", str(tmp_path)]) == 0
+    text = capsys.readouterr().out
+    assert "peak friction" in text and (tmp_path / "tyre.png").stat().st_size > 0
+
+
+def test_run_with_a_tyre_file_equals_the_grammar(capsys):
+    common = ["run", "--controller", "csp", "--speed", "6", "--seed", "1", "--json"]
+    assert main([*common, "--tyre", TIR, "--road-mu", "0.6"]) == 0
+    flags = json.loads(capsys.readouterr().out)
+    assert main([*common, "--surface", f"tir:{TIR}*0.6"]) == 0
+    grammar = json.loads(capsys.readouterr().out)
+    for timing in ("controller_step_us_median", "controller_step_us_p99"):
+        flags.pop(timing), grammar.pop(timing)
+    flags.pop("surface"), grammar.pop("surface")
+    assert flags == grammar and flags["stopped"]
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["run", "--tyre", "missing.tir"], "cannot be read"),
+    (["run", "--road-mu", "0.5"], "--road-mu goes with --tyre"),
+    (["run", "--tyre", TIR, "--road-mu", "-1"], "road friction scale '-1'"),
+    (["run", "--tyre", TIR, "--surface", "wet"], "--tyre sets the whole road"),
+    (["tyre", str(__import__("pathlib").Path(__file__).parents[1] / "README.md")],
+     "not a tyre property file"),
+])
+def test_tyre_mistakes_one_line_exit_2(argv, needle, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err

@@ -103,10 +103,18 @@ def _build_parser() -> argparse.ArgumentParser:
     swr = sub.add_parser("sweep-report", help="summary table and plots of a sweep")
     swr.add_argument("dir", metavar="DIR")
 
+    ty = sub.add_parser("tyre", help="a .tir tyre file: B, C, D, E, peak slip and friction "
+                                     "against load")
+    ty.add_argument("file", metavar="FILE.tir")
+    ty.add_argument("--road-mu", metavar="SCALE", type=_positive_float("road friction scale"),
+                    default=1.0, help="LMUX times SCALE (default 1)")
+    ty.add_argument("--out", metavar="DIR", help="write tyre.png and tyre.md there")
+    ty.add_argument("--json", action="store_true", help="print one JSON object")
+
     run = sub.add_parser("run", help="one straight-line braking manoeuvre")
     run.add_argument("--controller", default="oracle",
                      help=f"brake controller: {', '.join(sorted(CONTROLLERS))} (default oracle)")
-    run.add_argument("--surface", metavar="ROAD", default="dry",
+    run.add_argument("--surface", metavar="ROAD", default=None,
                      help="the road: dry, wet, snow, B,C,D,E, or changes such as "
                           "dry->wet@0.5s (time), dry->wet@9m (distance), "
                           "dry->wet@0.5s->snow@1.5s (default dry)")
@@ -119,6 +127,12 @@ def _build_parser() -> argparse.ArgumentParser:
     when.add_argument("--switch-at-distance", metavar="METRES",
                       type=_nonnegative_float("switch distance"),
                       help="distance the front axle travels before the change [m]")
+    run.add_argument("--tyre", metavar="FILE.tir",
+                     help="a Magic Formula property file (MF 5.2 / PAC2002, MF 6.1 / 6.2) for "
+                          "every tyre; the same as --surface tir:FILE.tir*SCALE")
+    run.add_argument("--road-mu", metavar="SCALE", type=_positive_float("road friction scale"),
+                     default=None, help="with --tyre: LMUX times SCALE (default 1; 0.6 is a "
+                                        "common stand-in for wet)")
     run.add_argument("--speed", type=_positive_float("speed"), default=20.0,
                      help="initial speed [m/s] (default 20)")
     run.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
@@ -151,6 +165,15 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def _road_from_args(args):
+    if args.tyre is not None:
+        if args.surface is not None or args.switch_to is not None:
+            raise InputError("--tyre sets the whole road: for changes write --surface "
+                             f"'tir:{args.tyre}*1->tir:{args.tyre}*0.6@0.5s'")
+        return parse_road(f"tir:{args.tyre}*{args.road_mu or 1.0!r}")
+    if args.road_mu is not None:
+        raise InputError("--road-mu goes with --tyre FILE.tir")
+    if args.surface is None:
+        args.surface = "dry"
     if args.switch_to is None:
         if args.switch_at is not None or args.switch_at_distance is not None:
             raise InputError("--switch-at/--switch-at-distance need --switch-to SURF")
@@ -241,6 +264,43 @@ def _cmd_sweep(args) -> int:
     path = run_campaign(campaign, out, workers=args.workers or os.cpu_count() or 1,
                         scheduler=args.scheduler)
     print(f"wrote {path} ({len(campaign.cells)} runs); summary: dcee-abs sweep-report {out}")
+    return 0
+
+
+def _cmd_tyre(args) -> int:
+    from .road.tir import TirSurface, read_tir, tyre_table
+    from .experiments.common import table
+    surface = TirSurface(read_tir(args.file), args.road_mu)
+    rows = tyre_table(surface)
+    if args.json:
+        print(json.dumps({"file": args.file, "format": surface.tyre.format,
+                          "fnomin_N": surface.tyre.fnomin, "road_mu": args.road_mu,
+                          "unloaded_radius_m": surface.tyre.unloaded_radius, "loads": rows},
+                         allow_nan=False))
+    else:
+        t = surface.tyre
+        head = (f"{t.path}: {t.format}, FNOMIN {t.fnomin:g} N, LFZO "
+                f"{t.coefficients['LFZO']:g}, LMUX {t.coefficients['LMUX']:g} x {args.road_mu:g}"
+                + (f", unloaded radius {t.unloaded_radius:g} m" if t.unloaded_radius else ""))
+        text = table(["Fz N", "B", "C", "D (mux)", "E", "peak slip", "peak friction"],
+                     [[f"{r['Fz_N']:.0f}", f"{r['B']:.3f}", f"{r['C']:.4f}", f"{r['D']:.4f}",
+                       f"{r['E']:.4f}", f"{r['peak_slip']:.4f}", f"{r['peak_friction']:.4f}"]
+                      for r in rows])
+        print(head)
+        print(text)
+    if args.out:
+        from .io import prepare_out_dir, save_figure
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        from .plots import plot_tyre
+        out = prepare_out_dir(args.out)
+        fig = plot_tyre(surface, rows)
+        save_figure(fig, out / "tyre.png")
+        plt.close(fig)
+        if not args.json:
+            (out / "tyre.md").write_text(head + "\n\n" + text + "\n")
+            print(f"wrote {out / 'tyre.png'}, {out / 'tyre.md'}")
     return 0
 
 
@@ -362,6 +422,8 @@ def main(argv=None) -> int:
             return _cmd_sweep(args)
         if args.command == "bench":
             return _cmd_bench(args, argv)
+        if args.command == "tyre":
+            return _cmd_tyre(args)
         if args.command == "sweep-report":
             from .experiments.sweep import sweep_report
             written = sweep_report(args.dir)

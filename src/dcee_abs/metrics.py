@@ -21,7 +21,7 @@ import numpy as np
 
 from .errors import InputError
 from .road.schedule import ChangingRoad, Road
-from .vehicle._kernels import force_with_load_transfer
+from .vehicle._kernels import force_with_load_transfer, quasi_static_tyre_loads
 from .vehicle.params import VehicleParams
 
 #: Front slip magnitude above which a wheel counts as locked [-].
@@ -46,6 +46,38 @@ def decel_bound(mu_peak: float, vehicle: VehicleParams) -> float:
     F_X = force_with_load_transfer(-mu_peak, 0.0, v.m * v.g, v.lever_front, v.lever_rear,
                                    v.L, v.h)
     return -F_X / v.m
+
+
+def surface_decel_bound(surface, vehicle: VehicleParams) -> float:
+    """:func:`decel_bound` on ``surface`` [m/s^2], its peak friction at the front load.
+
+    For a surface whose curve is the same at every load this is
+    ``decel_bound(surface.peak_friction)``.  For a load-dependent one (a ``.tir``
+    tyre) the front load and the peak friction at that load depend on each
+    other: ``m a = 2 mu*(F_zf(a)) F_zf(a)`` with the quasi-static front tyre
+    load ``F_zf(a)`` at ``F_X = -m a``, solved for ``a`` (Brent's method, to
+    1e-10 relative).
+    """
+    if not getattr(surface, "load_dependent", False):
+        return decel_bound(surface.peak_friction, vehicle)
+    from scipy.optimize import brentq
+    v = vehicle
+    mg = v.m * v.g
+
+    def front_load(a):
+        return quasi_static_tyre_loads(-v.m * a, mg, v.lever_front, v.lever_rear, v.h,
+                                       0.5 / v.L)[0]
+
+    def residual(a):                 # braking force the front tyres offer, minus m a
+        Fz = front_load(a)
+        return 2.0 * surface.peak_at(Fz)[1] * Fz - v.m * a
+
+    hi = v.g
+    while residual(hi) > 0:          # more grip than 1 g: widen the bracket
+        hi *= 2.0
+        if hi > 100 * v.g:
+            raise InputError(f"surface {surface.name!r}: no braking equilibrium below 100 g")
+    return float(brentq(residual, 1e-9, hi, xtol=1e-12, rtol=1e-10))
 
 
 @dataclass(frozen=True)
@@ -81,7 +113,7 @@ def stopping_bound(road: Road, v0: float, v_stop: float, vehicle: VehicleParams)
     in_time = road.unit == "s"
     ends = (*road.changes, math.inf)
     for surface, end in zip(road.surfaces, ends):
-        a = decel_bound(surface.peak_friction, vehicle)
+        a = surface_decel_bound(surface, vehicle)
         if in_time:
             if v - a * (end - t) <= v_stop:            # stops on this segment
                 return BrakingBound(x + (v ** 2 - v_stop ** 2) / (2 * a), t + (v - v_stop) / a)
@@ -100,7 +132,7 @@ def _integrated_bound(road, v0, v_stop, vehicle, h=1e-4, t_max=600.0):
     v = v0
     while t < t_max:
         front, _ = road.surfaces_at(t, x, x - vehicle.L)
-        a = decel_bound(front.peak_friction, vehicle)
+        a = surface_decel_bound(front, vehicle)
         if v - a * h <= v_stop:
             tau = (v - v_stop) / a
             return BrakingBound(x + v * tau - 0.5 * a * tau ** 2, t + tau)
@@ -223,7 +255,7 @@ def estimator_metrics(signals: dict[str, np.ndarray], step_us: np.ndarray) -> di
         "estimator_step_us_p99": (float(np.percentile(step_us[1:], 99))
                                   if step_us.size > 1 else 0.0),
     }
-    changes = np.flatnonzero(np.diff(D_true) != 0)
+    changes = _surface_changes(signals)
     if changes.size:
         i_switch = changes[0] + 1
         t = signals["time"]
@@ -238,6 +270,13 @@ def estimator_metrics(signals: dict[str, np.ndarray], step_us: np.ndarray) -> di
     return out
 
 
+def _surface_changes(signals) -> np.ndarray:
+    """Samples after which the surface under the front axle changes (by the recorded
+    ``surface_index``; by ``surface_D`` in series recorded without it)."""
+    key = "surface_index" if "surface_index" in signals else "surface_D"
+    return np.flatnonzero(np.diff(signals[key]) != 0)
+
+
 def friction_tracking_error(signals: dict[str, np.ndarray], settle: float = 0.3,
                             min_speed: float = LOCK_MIN_SPEED) -> float | None:
     """Mean of ``mu_peak - |F_x| / F_z`` at the front in steady state [-].
@@ -247,7 +286,7 @@ def friction_tracking_error(signals: dict[str, np.ndarray], settle: float = 0.3,
     The paper claims at most 0.02 (Section V-B).  None when no sample qualifies.
     """
     t = signals["time"]
-    changes = np.flatnonzero(np.diff(signals["surface_D"]) != 0)
+    changes = _surface_changes(signals)
     t0 = (t[changes[-1] + 1] if changes.size else 0.0) + settle
     steady = (t >= t0) & (signals["U"] > min_speed)
     if not steady.any():

@@ -119,3 +119,50 @@ def plot_estimates(result, axes=None):
     axes[0].legend(loc="upper right", fontsize="small")
     axes[-1].set_xlabel("time [s]  (red lines: retrogressive resets)")
     return np.asarray(axes)
+
+
+def plot_tyre(surface, rows, axes=None):
+    """A ``.tir`` tyre as engineers look at it: ``Fx0 / Fz`` against braking slip at
+    several loads, and ``B, C, D, E``, peak slip and peak friction against load.
+
+    Parameters
+    ----------
+    surface : TirSurface
+    rows : list of dict
+        :func:`~dcee_abs.road.tir.tyre_table` of the surface.
+    axes : sequence of 3 matplotlib Axes, optional
+
+    Returns
+    -------
+    matplotlib Figure
+    """
+    import matplotlib.pyplot as plt
+
+    if axes is None:
+        fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), constrained_layout=True)
+    else:
+        fig = axes[0].figure
+    lam = np.linspace(0.0, 1.0, 401)
+    loads = [r["Fz_N"] for r in rows]
+    for Fz in loads[::3]:
+        axes[0].plot(lam, -surface.fx0(-lam, Fz) / Fz, label=f"{Fz:.0f} N")
+    axes[0].set_xlabel("braking slip [-]")
+    axes[0].set_ylabel(r"$-F_{x0} / F_z$ [-]")
+    axes[0].legend(title="load")
+    for key, style in (("D", "-"), ("C", "--"), ("E", ":")):
+        axes[1].plot(loads, [r[key] for r in rows], style, label=key)
+    ax_b = axes[1].twinx()
+    ax_b.plot(loads, [r["B"] for r in rows], "k-.", label="B (right)")
+    axes[1].set_xlabel("tyre load [N]")
+    axes[1].set_ylabel("C, D, E [-]")
+    ax_b.set_ylabel("B [-]")
+    axes[1].legend(loc="upper left")
+    ax_b.legend(loc="upper right")
+    axes[2].plot(loads, [-r["peak_slip"] for r in rows], label="peak slip")
+    axes[2].plot(loads, [r["peak_friction"] for r in rows], label="peak friction")
+    axes[2].set_xlabel("tyre load [N]")
+    axes[2].legend()
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    fig.suptitle(f"{surface.name} ({surface.tyre.format})")
+    return fig

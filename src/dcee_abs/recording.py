@@ -38,10 +38,11 @@ SIGNAL_UNITS: dict[str, str] = {
     "y_U": "m/s",             # measurements
     "y_omega_front": "rad/s",
     "y_omega_rear": "rad/s",
-    "surface_B": "-",         # Magic Formula coefficients under the front axle
-    "surface_C": "-",
+    "surface_B": "-",         # Magic Formula coefficients under the front axle,
+    "surface_C": "-",         # at the load of a front tyre (a .tir tyre's depend on it)
     "surface_D": "-",
     "surface_E": "-",
+    "surface_index": "-",     # which surface of the road: 0, 1, ... as the car meets them
 }
 
 #: Samples preallocated at first; the arrays double when full.
@@ -72,6 +73,7 @@ class Recorder:
                 names += [f"{prefix}{f}" for f in FIELDS]
             names += [f"est_diag_{f}" for f in estimator_fields]
         self._controller_fields = tuple(controller_fields)
+        self._surface_ids: dict[int, tuple[int, object]] = {}
         self._n = max(1, min(int(capacity), _FIRST_CAPACITY))
         self._data = {name: np.empty(self._n) for name in names}
         self._step_us = np.empty(self._n)
@@ -130,10 +132,10 @@ class Recorder:
         d["y_U"][k] = y[0]
         d["y_omega_front"][k] = y[1]
         d["y_omega_rear"][k] = y[2]
-        d["surface_B"][k] = surface.B
-        d["surface_C"][k] = surface.C
-        d["surface_D"][k] = surface.D
-        d["surface_E"][k] = surface.E
+        (d["surface_B"][k], d["surface_C"][k], d["surface_D"][k],
+         d["surface_E"][k]) = surface.coefficients_at(out.Fz[0])
+        seen = self._surface_ids.setdefault(id(surface), (len(self._surface_ids), surface))
+        d["surface_index"][k] = seen[0]
         for f in self._controller_fields:
             d[f"ctrl_{f}"][k] = diagnostics[f]
         self._step_us[k] = step_us

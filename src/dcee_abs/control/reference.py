@@ -12,7 +12,8 @@ from .slip_law import C_SLIP, slip_tracking_torque
 class OracleController:
     """Knows the true state and surface and holds the true optimal slip.
 
-    It tracks the optimal slip of the surface under the front axle with the
+    It tracks the optimal slip of the surface under the front axle (at the
+    front tyre's load, for a ``.tir`` tyre whose peak moves with it) with the
     feedback-linearising law of :mod:`~dcee_abs.control.slip_law`, fed with the
     true slip, speed, acceleration and tyre force.  It tells what this plant
     allows any ABS to reach; it is not a fair competitor.
@@ -57,7 +58,7 @@ class OracleController:
         truth = measurement.truth
         if truth is None:
             raise RuntimeError("the oracle needs the truth: run it through simulate()")
-        kappa_ref = truth.surface_front.optimal_slip
+        kappa_ref = truth.surface_front.optimal_slip_at(truth.Fz_front)   # at this load
         if self.dither:
             kappa_ref -= self.dither * math.sin(2 * math.pi * self.dither_hz * measurement.t)
         self._diag = {"kappa_ref": kappa_ref}

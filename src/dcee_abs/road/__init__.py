@@ -3,10 +3,12 @@
 from .grammar import parse_road, parse_surface
 from .schedule import ChangingRoad, DistanceSwitchRoad, Road, TimeSwitchRoad, UniformRoad, as_road
 from .surfaces import DRY, PRESETS, SNOW, WET, Surface
+from .tir import TirSurface, TirTyre, read_tir
 from .tyre import U_FLOOR, braking_slip, magic_formula, magic_formula_slope, slip_ratio
 
 __all__ = [
     "DRY", "WET", "SNOW", "PRESETS", "Surface", "parse_surface", "parse_road",
     "Road", "ChangingRoad", "UniformRoad", "TimeSwitchRoad", "DistanceSwitchRoad", "as_road",
     "magic_formula", "magic_formula_slope", "slip_ratio", "braking_slip", "U_FLOOR",
+    "TirTyre", "TirSurface", "read_tir",
 ]

@@ -7,10 +7,12 @@ from their kernels, and :mod:`dcee_abs.road.tyre` offers them as numpy ufuncs
 
 from __future__ import annotations
 
+import math
+
 from numba import njit, vectorize
 
 from .._kernels import atan, sincos
-from ..numerics import INLINE, UFUNC
+from ..numerics import INLINE, STRICT as KERNEL_STRICT, UFUNC
 
 
 @njit(**INLINE)
@@ -64,3 +66,85 @@ def magic_formula_slope_ufunc(kappa, B, C, D, E):
 @vectorize(**UFUNC)
 def slip_ratio_ufunc(omega, U, R, u_floor):
     return slip(omega, U, R, u_floor)
+
+
+# ------------------------------------------- Pacejka pure longitudinal force
+# A tyre of a property file (road/tir.py) packed for the compiled force, in this
+# order (the scale factors folded in where they only multiply):
+(Q_FZ0,        # LFZO FNOMIN [N]
+ Q_CX,         # PCX1 LCX
+ Q_PDX1, Q_PDX2,
+ Q_MU_SCALE,   # (1 + PPX3 dpi + PPX4 dpi^2) LMUX
+ Q_PEX1, Q_PEX2, Q_PEX3, Q_PEX4, Q_LEX,
+ Q_PKX1, Q_PKX2, Q_PKX3,
+ Q_K_SCALE,    # (1 + PPX1 dpi + PPX2 dpi^2) LKX
+ Q_PHX1, Q_PHX2, Q_LHX,
+ Q_PVX1, Q_PVX2,
+ Q_SV_SCALE,   # LVX LMUX
+ ) = range(20)
+N_Q = 20
+
+
+@njit(**INLINE)
+def pacejka_coefficients(kappa, Fz, q):
+    """``(kx, B, C, D, E, SHx, SVx / Fz)`` of the pure longitudinal Magic Formula at
+    slip ``kappa`` and load ``Fz`` > 0 (Pacejka 2012, eqs. 4.E9-4.E18, camber 0;
+    the formulas are in ``dcee_abs.road.tir``): the paper's four coefficients of
+    eq. (8) at this load, the shifted slip ``kx = kappa + SHx`` and the shifts."""
+    fz0 = q[Q_FZ0]
+    dfz = (Fz - fz0) / fz0
+    SHx = (q[Q_PHX1] + q[Q_PHX2] * dfz) * q[Q_LHX]                        # 4.E17
+    kx = kappa + SHx                                                      # 4.E10
+    C = q[Q_CX]                                                           # 4.E11
+    mux = (q[Q_PDX1] + q[Q_PDX2] * dfz) * q[Q_MU_SCALE]                    # 4.E13
+    sign = 1.0 if kx > 0.0 else (-1.0 if kx < 0.0 else 0.0)
+    E = min((q[Q_PEX1] + q[Q_PEX2] * dfz + q[Q_PEX3] * dfz * dfz)
+            * (1.0 - q[Q_PEX4] * sign) * q[Q_LEX], 1.0)                    # 4.E14
+    Kx = (q[Q_PKX1] + q[Q_PKX2] * dfz) * math.exp(q[Q_PKX3] * dfz) * q[Q_K_SCALE]  # 4.E15 / Fz
+    CD = C * mux
+    B = Kx / CD if CD != 0.0 else 0.0                                     # 4.E16
+    sv = (q[Q_PVX1] + q[Q_PVX2] * dfz) * q[Q_SV_SCALE]                     # 4.E18 / Fz
+    return kx, B, C, mux, E, SHx, sv
+
+
+@njit(**INLINE)
+def pacejka_fx0(kappa, Fz, q):
+    """Pure longitudinal force ``Fx0`` [N] (4.E9) at slip ``kappa`` and load ``Fz`` [N];
+    0 without load."""
+    if not Fz > 0.0:
+        return 0.0
+    kx, B, C, D, E, _, sv = pacejka_coefficients(kappa, Fz, q)
+    return (magic_formula_and_slope(kx, B, C, D, E)[0] + sv) * Fz
+
+
+@njit(**KERNEL_STRICT)
+def pacejka_fx0_array(kappa, Fz, q, out):
+    for i in range(kappa.size):
+        out[i] = pacejka_fx0(kappa[i], Fz[i], q)
+
+
+@njit(**KERNEL_STRICT)
+def pacejka_coefficients_of(kappa, Fz, q):
+    """:func:`pacejka_coefficients`, callable from Python."""
+    return pacejka_coefficients(kappa, Fz, q)
+
+
+# ---------------------------------------------------- a tyre row of a road
+# Every surface a road holds is one row of a table for the compiled plant:
+# ROW_KIND, then either B, C, D, E (MAGIC_FORMULA, eq. 8 at any load) or the
+# packed Pacejka constants above (PACEJKA, load-dependent).
+ROW_KIND = 0
+ROW_DATA = 1
+MAGIC_FORMULA, PACEJKA = 0.0, 1.0
+ROW_SIZE = ROW_DATA + N_Q
+
+
+@njit(**INLINE)
+def tyre_force(kappa, Fz, row):
+    """``(mu, Fx)`` of one tyre on the surface of ``row`` at slip ``kappa``, load ``Fz``."""
+    if row[ROW_KIND] == MAGIC_FORMULA:
+        mu = magic_formula_and_slope(kappa, row[ROW_DATA], row[ROW_DATA + 1],
+                                     row[ROW_DATA + 2], row[ROW_DATA + 3])[0]   # eq. (8)
+        return mu, mu * Fz
+    Fx = pacejka_fx0(kappa, Fz, row[ROW_DATA:])
+    return (Fx / Fz if Fz > 0.0 else 0.0), Fx

@@ -4,12 +4,14 @@
 
     road     := surface ( "->" surface "@" number unit )*
     surface  := "dry" | "wet" | "snow" | B "," C "," D "," E
+              | "tir:" PATH [ "*" SCALE ]   (a .tir tyre file, LMUX times SCALE)
     unit     := "s"        (time from the start of braking, both axles at once)
               | "m"        (road travelled by the front axle; the rear meets it
                             a wheelbase later)
 
 Examples: ``dry``, ``8,1.5,0.9,-1``, ``dry->wet@0.5s``, ``dry->wet@9m``,
-``dry->wet@0.5s->snow@1.5s``.  The changes of one road are all in time or all
+``dry->wet@0.5s->snow@1.5s``, ``tir:Sedan.tir*0.6``,
+``tir:Sedan.tir->tir:Sedan.tir*0.3@0.5s``.  The changes of one road are all in time or all
 in distance, each finite, ``>= 0`` and later than the one before.  Names are
 case-insensitive and blanks around the parts are ignored.
 
@@ -29,7 +31,8 @@ from .surfaces import PRESETS, Surface
 
 
 def parse_surface(text: str) -> Surface:
-    """A surface from a preset name (``dry``, ``wet``, ``snow``) or ``"B,C,D,E"``.
+    """A surface from a preset name (``dry``, ``wet``, ``snow``), ``"B,C,D,E"`` or
+    ``"tir:PATH[*SCALE]"`` (a :class:`~dcee_abs.road.tir.TirSurface`).
 
     Raises
     ------
@@ -38,6 +41,8 @@ def parse_surface(text: str) -> Surface:
     """
     if not isinstance(text, str):
         raise InputError(f"surface {text!r} must be a string: dry, wet, snow or B,C,D,E")
+    if text.strip().lower().startswith("tir:"):
+        return _tir_surface(text.strip())
     key = text.strip().lower()
     if key in PRESETS:
         return PRESETS[key]
@@ -49,6 +54,27 @@ def parse_surface(text: str) -> Surface:
     except ValueError:
         raise InputError(f"surface {text.strip()!r} is not four numbers B,C,D,E") from None
     return Surface(*values)
+
+
+def _tir_surface(text: str):
+    from .tir import TirSurface, read_tir
+    spec = text[4:].strip()
+    path, star, scale_text = spec.rpartition("*")
+    scale = 1.0
+    if star:
+        try:
+            scale = float(scale_text)
+        except ValueError:
+            path, scale_text = spec, ""          # a '*' in the file name, no scale
+        else:
+            if not (math.isfinite(scale) and scale > 0):
+                raise InputError(f"surface {text!r}: friction scale {scale_text.strip()!r} "
+                                 "must be a finite number > 0")
+    else:
+        path = spec
+    if not path.strip():
+        raise InputError(f"surface {text!r} names no tyre file: tir:FILE.tir[*SCALE]")
+    return TirSurface(read_tir(path.strip()), scale, name=text)
 
 
 def _change(text: str, road: str) -> tuple[Surface, float, str]:

@@ -68,7 +68,7 @@ class ChangingRoad:
     def __post_init__(self):
         surfaces = tuple(self.surfaces)
         changes = tuple(float(c) for c in self.changes)
-        if not surfaces or not all(isinstance(s, Surface) for s in surfaces):
+        if not surfaces or not all(hasattr(s, "tyre_row") for s in surfaces):
             raise InputError(f"a road needs one or more surfaces, got {self.surfaces!r}")
         if self.unit not in UNITS:
             raise InputError(f"change unit {self.unit!r} must be 's' (time) or 'm' (distance)")
@@ -110,12 +110,13 @@ class ChangingRoad:
         -------
         (kind, changes, coefficients)
             :data:`IN_TIME` or :data:`IN_DISTANCE`; the changes ``(k,)`` [s or m];
-            ``B, C, D, E`` of each surface ``(k + 1, 4)``.  A road without
+            the tyre row of each surface ``(k + 1, ROW_SIZE)`` (``road._kernels``:
+            Magic Formula coefficients or a ``.tir`` tyre).  A road without
             ``table`` is read through :meth:`surfaces_at` at every integration
             stage instead.
         """
         return (UNITS[self.unit], np.array(self.changes, dtype=float).reshape(-1),
-                np.array([s.coefficients for s in self.surfaces], dtype=float))
+                np.array([s.tyre_row() for s in self.surfaces], dtype=float))
 
     @property
     def name(self) -> str:
@@ -187,7 +188,7 @@ def as_road(road) -> Road:
     if isinstance(road, str):
         from .grammar import parse_road
         return parse_road(road)
-    if isinstance(road, Surface):
+    if isinstance(road, Surface) or hasattr(road, "tyre_row"):
         return UniformRoad(road)
     if hasattr(road, "surfaces_at"):
         return road

@@ -29,6 +29,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..paper import TABLE_2
+from ._kernels import MAGIC_FORMULA, ROW_DATA, ROW_KIND, ROW_SIZE
 from .tyre import magic_formula
 
 
@@ -88,6 +89,28 @@ class Surface:
     def optimal_slip(self) -> float:
         """Slip of largest braking friction [-] (negative)."""
         return _peak(self.coefficients)[0]
+
+    #: The curve is the same at every tyre load (a ``.tir`` surface's is not).
+    load_dependent = False
+
+    def coefficients_at(self, Fz: float) -> tuple[float, float, float, float]:
+        """``(B, C, D, E)`` at tyre load ``Fz`` [N]: the same at every load."""
+        return self.coefficients
+
+    def peak_friction_at(self, Fz: float) -> float:
+        """:attr:`peak_friction` (at every tyre load ``Fz`` [N])."""
+        return self.peak_friction
+
+    def optimal_slip_at(self, Fz: float) -> float:
+        """:attr:`optimal_slip` (at every tyre load ``Fz`` [N])."""
+        return self.optimal_slip
+
+    def tyre_row(self) -> np.ndarray:
+        """The surface as a row of a road table for the compiled plant."""
+        row = np.zeros(ROW_SIZE)
+        row[ROW_KIND] = MAGIC_FORMULA
+        row[ROW_DATA:ROW_DATA + 4] = self.coefficients
+        return row
 
     @property
     def peak_friction(self) -> float:

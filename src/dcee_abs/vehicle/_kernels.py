@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit, vectorize
 
 from ..numerics import INLINE, STRICT, UFUNC
-from ..road._kernels import magic_formula_and_slope, slip
+from ..road._kernels import slip, tyre_force
 from ..road.schedule import IN_TIME
 
 #: Brake torque regularisation width near zero wheel speed [rad/s].
@@ -84,10 +84,11 @@ P_SIZE = 32
 
 
 @njit(**STRICT)
-def derivative(s, u, coeffs, p, ds, aux):
+def derivative(s, u, table, front, rear, p, ds, aux):
     """State derivative of eqs. (1)-(9) into ``ds``; per-wheel outputs into ``aux``.
 
-    ``coeffs`` (4, 4): ``B, C, D, E`` under each wheel (FL, FR, RL, RR);
+    ``table[front]``, ``table[rear]``: the tyre rows (``road._kernels.ROW_*``) of the
+    surfaces under the front and the rear wheels (FL, FR, RL, RR);
     ``aux`` (6, 4): ground speed at the patch, slip, mu, F_z, F_x, wheel torque.
     """
     Z, phi, U, W, q = s[1], s[2], s[3], s[4], s[5]
@@ -111,9 +112,7 @@ def derivative(s, u, coeffs, p, ds, aux):
         Fz = max(N0 + k * d + c * dd, 0.0)          # eqs. (4)-(5) on the static share
         omega = s[6 + j]
         kappa = slip(omega, V, R, p[P_UFLOOR])       # eq. (9)
-        mu = magic_formula_and_slope(kappa, coeffs[j, 0], coeffs[j, 1], coeffs[j, 2],
-                                     coeffs[j, 3])[0]   # eqs. (7)-(8)
-        Fx = mu * Fz
+        mu, Fx = tyre_force(kappa, Fz, table[front] if j < 2 else table[rear])  # eqs. (7)-(8)
         # Wheel spin, eq. (6): front brakes only, a brake never reverses a wheel.
         torque = 0.0
         if j < 2:
@@ -159,8 +158,8 @@ def surface_index(q, changes):
 
 
 @njit(**STRICT)
-def stage_coefficients(coeffs, t, X, phi, p, kind, changes, table):
-    """Surface under each wheel at a stage, from a road's ``table()``."""
+def stage_surfaces(t, X, phi, p, kind, changes):
+    """Rows of a road's table under the front and the rear axle at a stage."""
     if kind == IN_TIME:
         front = rear = surface_index(t, changes)
     else:
@@ -168,9 +167,7 @@ def stage_coefficients(coeffs, t, X, phi, p, kind, changes, table):
         c = math.cos(phi)
         front = surface_index(X + a * c - a, changes)
         rear = surface_index(X + b * c - a, changes)
-    for i in range(4):
-        coeffs[0, i] = coeffs[1, i] = table[front, i]
-        coeffs[2, i] = coeffs[3, i] = table[rear, i]
+    return front, rear
 
 
 @njit(**STRICT)
@@ -180,24 +177,23 @@ def rk4(s, u, t, dt, n, p, kind, changes, table):
     N = s.size
     k1, k2, k3, k4 = np.empty(N), np.empty(N), np.empty(N), np.empty(N)
     x = np.empty(N)
-    coeffs = np.empty((4, 4))
     aux = np.empty((6, 4))
     for i in range(n):
         ti = t + i * h
-        stage_coefficients(coeffs, ti, s[0], s[2], p, kind, changes, table)
-        derivative(s, u, coeffs, p, k1, aux)
+        f, r = stage_surfaces(ti, s[0], s[2], p, kind, changes)
+        derivative(s, u, table, f, r, p, k1, aux)
         for j in range(N):
             x[j] = s[j] + 0.5 * h * k1[j]
-        stage_coefficients(coeffs, ti + 0.5 * h, x[0], x[2], p, kind, changes, table)
-        derivative(x, u, coeffs, p, k2, aux)
+        f, r = stage_surfaces(ti + 0.5 * h, x[0], x[2], p, kind, changes)
+        derivative(x, u, table, f, r, p, k2, aux)
         for j in range(N):
             x[j] = s[j] + 0.5 * h * k2[j]
-        stage_coefficients(coeffs, ti + 0.5 * h, x[0], x[2], p, kind, changes, table)
-        derivative(x, u, coeffs, p, k3, aux)
+        f, r = stage_surfaces(ti + 0.5 * h, x[0], x[2], p, kind, changes)
+        derivative(x, u, table, f, r, p, k3, aux)
         for j in range(N):
             x[j] = s[j] + h * k3[j]
-        stage_coefficients(coeffs, ti + h, x[0], x[2], p, kind, changes, table)
-        derivative(x, u, coeffs, p, k4, aux)
+        f, r = stage_surfaces(ti + h, x[0], x[2], p, kind, changes)
+        derivative(x, u, table, f, r, p, k4, aux)
         w = h / 6.0
         s2 = np.empty(N)
         for j in range(N):

@@ -49,6 +49,7 @@ from enum import IntEnum
 import numpy as np
 
 from ..road.schedule import IN_DISTANCE, IN_TIME, Road
+from ..road._kernels import ROW_SIZE
 from ..road.tyre import U_FLOOR
 from . import _kernels as kernels
 from .params import VehicleParams
@@ -152,9 +153,11 @@ class SevenDofPlant:
         self._table = table() if callable(table) else None
         if self._table is not None:
             kind, changes, coefficients = self._table
-            if kind not in (IN_TIME, IN_DISTANCE) or coefficients.shape != (changes.size + 1, 4):
+            if (kind not in (IN_TIME, IN_DISTANCE)
+                    or coefficients.shape != (changes.size + 1, ROW_SIZE)):
                 raise ValueError(f"road table ({kind!r}, {changes.shape}, {coefficients.shape}) "
-                                 f"is not (kind in {IN_TIME}, {IN_DISTANCE}; (k,); (k + 1, 4))")
+                                 f"is not (kind in {IN_TIME}, {IN_DISTANCE}; (k,); "
+                                 f"(k + 1, {ROW_SIZE}))")
 
     # ------------------------------------------------------------------ state
     def initial_state(self, v0: float) -> np.ndarray:
@@ -173,16 +176,29 @@ class SevenDofPlant:
         c = math.cos(phi)
         return X + v.a * c - v.a, X + v.b * c - v.a
 
-    def _coefficients(self, t: float, X: float, phi: float) -> tuple[np.ndarray, np.ndarray]:
+    def _surfaces(self, t: float, X: float, phi: float):
+        """The tyre rows (2, ROW_SIZE) of the surfaces under the front and rear axle, and
+        the surfaces."""
         front, rear = self.road.surfaces_at(t, *self._road_positions(X, phi))
         key = (id(front), id(rear))     # the cache holds the surfaces, so ids stay unique
         cached = self._surface_cache.get(key)
-        if cached is None or cached[2] is not front or cached[3] is not rear:
-            coeffs = np.array([front.coefficients, front.coefficients,
-                               rear.coefficients, rear.coefficients], dtype=float)
-            peaks = np.array([front.peak_friction] * 2 + [rear.peak_friction] * 2)
-            cached = self._surface_cache[key] = (coeffs, peaks, front, rear)
-        return cached[0], cached[1]
+        if cached is None or cached[1] is not front or cached[2] is not rear:
+            rows = np.array([front.tyre_row(), rear.tyre_row()], dtype=float)
+            fixed = None
+            if not (getattr(front, "load_dependent", False)
+                    or getattr(rear, "load_dependent", False)):
+                fixed = np.array([front.peak_friction] * 2 + [rear.peak_friction] * 2)
+            cached = self._surface_cache[key] = (rows, front, rear, fixed)
+        return cached
+
+    @staticmethod
+    def _peaks(front, rear, Fz, fixed) -> np.ndarray:
+        """Peak friction under each wheel at its load (the same at any load for a
+        Magic Formula surface)."""
+        if fixed is not None:
+            return fixed.copy()
+        return np.array([front.peak_friction_at(Fz[0]), front.peak_friction_at(Fz[1]),
+                         rear.peak_friction_at(Fz[2]), rear.peak_friction_at(Fz[3])])
 
     # ------------------------------------------------------------- dynamics
     def evaluate(self, t: float, s: np.ndarray, u: float) -> PlantOutputs:
@@ -198,12 +214,13 @@ class SevenDofPlant:
             Brake torque magnitude on each front wheel [N m], ``u >= 0``.
         """
         s = np.ascontiguousarray(s, dtype=float)
-        coeffs, mu_peak = self._coefficients(t, float(s[StateIndex.X]), float(s[StateIndex.PHI]))
+        rows, front, rear, fixed = self._surfaces(t, float(s[StateIndex.X]),
+                                                  float(s[StateIndex.PHI]))
         ds = np.empty(N_STATES)
         aux = np.empty((6, 4))
-        kernels.derivative(s, float(u), coeffs, self._p, ds, aux)
+        kernels.derivative(s, float(u), rows, 0, 1, self._p, ds, aux)
         V, kappa, mu, Fz, Fx, torque = aux
-        return PlantOutputs(V, kappa, mu, Fz, Fx, mu_peak.copy(), torque, ds)
+        return PlantOutputs(V, kappa, mu, Fz, Fx, self._peaks(front, rear, Fz, fixed), torque, ds)
 
     def derivative(self, t: float, s: np.ndarray, u: float) -> np.ndarray:
         """Time derivative of the state [per s]."""
@@ -230,8 +247,8 @@ class SevenDofPlant:
             for stage, (dt_stage, w) in enumerate(((0.0, 0.0), (0.5, 0.5), (0.5, 0.5),
                                                    (1.0, 1.0))):
                 x = s if stage == 0 else s + (w * h) * ds[stage - 1]
-                coeffs, _ = self._coefficients(ti + dt_stage * h, float(x[0]), float(x[2]))
-                kernels.derivative(x, float(u), coeffs, self._p, ds[stage], aux)
+                rows = self._surfaces(ti + dt_stage * h, float(x[0]), float(x[2]))[0]
+                kernels.derivative(x, float(u), rows, 0, 1, self._p, ds[stage], aux)
             s = s + (h / 6.0) * (ds[0] + 2.0 * ds[1] + 2.0 * ds[2] + ds[3])
         return s
 
