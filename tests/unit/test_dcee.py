@@ -131,3 +131,15 @@ def test_evaluate_predicts_each_action_like_the_model_does():
         F[a], F_star[a] = model.braking_force_and_peak(model.predict(sub, ua))
     for ours, ref in zip(c.evaluate(sub, u), _reference_terms(F, F_star, c.sigma_f)):
         assert np.allclose(ours, ref, rtol=1e-12, atol=1e-9)
+
+
+def test_the_inner_filter_takes_the_given_prior():
+    from dcee_abs.control.base import ControlContext
+    from dcee_abs.estimation import UniformPrior
+    from dcee_abs.vehicle import VehicleParams
+    prior = UniformPrior(B=(4.0, 60.0))
+    c = DCEEController(particles=100, prior=prior)
+    c.reset(ControlContext(VehicleParams(), 1e-3, 3000.0, np.random.default_rng(0)))
+    assert c.filter.prior is prior and "prior" in c.describe()
+    with pytest.raises(ValueError, match="UniformPrior"):
+        DCEEController(prior=(4.0, 60.0))

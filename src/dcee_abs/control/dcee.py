@@ -31,7 +31,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..estimation import (DoubleCornerModel, GaussianKernelRegulariser, RegularizedParticleFilter,
-                          StratifiedResampler)
+                          StratifiedResampler, UniformPrior)
 from ..estimation.model import check_substep_settings
 from ..estimation.particles import COL
 from ..paper import DCEE_M, DCEE_SIGMA_F
@@ -94,6 +94,9 @@ class DCEEController:
     step_ratio_below : float
         The speed under which ``step_ratio`` applies [m/s] (default 1; ``inf``:
         at every speed).
+    prior : UniformPrior, optional
+        The inner filter's prior (default: the paper's, Section V; see
+        :class:`~dcee_abs.estimation.UniformPrior`).
     """
 
     name: ClassVar[str] = "dcee"
@@ -106,7 +109,7 @@ class DCEEController:
                  trigger: str = "innovation", roughening=DEFAULT_ROUGHENING,
                  gap_reset: tuple[float, float] | None = DEFAULT_GAP_RESET,
                  relative_roughening=DEFAULT_RELATIVE_ROUGHENING, step_ratio: float = 2.0,
-                 step_ratio_below: float = 1.0) -> None:
+                 step_ratio_below: float = 1.0, prior: UniformPrior | None = None) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
             raise ValueError(f"actions {actions!r} must be two or more finite increments")
@@ -131,6 +134,9 @@ class DCEEController:
         self.step_ratio = float(step_ratio)
         self.step_ratio_below = float(step_ratio_below)
         self.relative_roughening = relative_roughening
+        if prior is not None and not isinstance(prior, UniformPrior):
+            raise ValueError(f"prior {prior!r} must be a UniformPrior")
+        self.prior = prior
         self.filter: RegularizedParticleFilter | None = None
         self._resampler = StratifiedResampler()
         self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
@@ -141,7 +147,8 @@ class DCEEController:
                 f"N m, M={self.M}, sigma_f={self.sigma_f:g} N, cost={self.cost}, "
                 f"roughening={self.roughening}, relative={self.relative_roughening}, retrogressive="
                 f"{self.trigger if self.retrogressive else 'off'}, gap_reset={self.gap_reset}, "
-                f"step_ratio={self.step_ratio:g} below {self.step_ratio_below:g} m/s")
+                f"step_ratio={self.step_ratio:g} below {self.step_ratio_below:g} m/s"
+                + ("" if self.prior is None else f", prior {self.prior}"))
 
     @property
     def diagnostics(self):
@@ -167,7 +174,7 @@ class DCEEController:
             context.vehicle, self.particles, dt=context.dt,
             model=DoubleCornerModel(context.vehicle, dt=context.dt, step_ratio=self.step_ratio,
                                     step_ratio_below=self.step_ratio_below),
-            trigger=self.trigger if self.retrogressive else None,
+            trigger=self.trigger if self.retrogressive else None, prior=self.prior,
             regulariser=GaussianKernelRegulariser(floor=self.roughening,
                                                   relative_floor=self.relative_roughening)
             if self.roughening or self.relative_roughening else None)
