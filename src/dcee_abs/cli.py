@@ -27,7 +27,8 @@ DEFAULT_TRIGGER = "innovation"
 
 #: Keys ``run --json`` always carries (later features add keys, never remove these).
 RUN_JSON_KEYS = ("controller", "surface", "v0_mps", "v_stop_mps", "seed", "stop_time_s",
-                 "stop_distance_m", "mean_decel_mps2", "wheel_lock_s", "bound_distance_m",
+                 "stop_distance_m", "mean_decel_mps2", "wheel_lock_s", "wheel_lock_longest_s",
+                 "bound_distance_m",
                  "distance_ratio", "friction_utilisation_mean", "controller_step_us_median")
 
 
@@ -401,7 +402,8 @@ def _summary_table(s) -> str:
         ("distance / bound", _fmt(s["distance_ratio"], ".4f")),
         ("mean deceleration", f"{_fmt(s['mean_decel_mps2'], '.3f')} m/s^2"),
         ("front slip peak/mean", f"{s['peak_abs_slip']:.3f} / {s['mean_abs_slip']:.3f}"),
-        ("wheel lock", f"{s['wheel_lock_s']:.3f} s"),
+        ("wheel lock", f"{s['wheel_lock_s']:.3f} s in all, longest "
+                       f"{s['wheel_lock_longest_s']:.3f} s above 15 km/h"),
         ("friction utilisation", f"{s['friction_utilisation_mean']:.3f}"),
         ("controller step", f"{s['controller_step_us_median']:.1f} us median, "
                             f"{s['controller_step_us_p99']:.1f} us p99"),

@@ -28,6 +28,8 @@ from .vehicle.params import VehicleParams
 LOCK_SLIP = 0.5
 #: Body speed below which lock is not counted [m/s].
 LOCK_MIN_SPEED = 2.0
+#: FMVSS 135's speed above which no wheel may lock for longer than 0.1 s [m/s] (15 km/h).
+FMVSS_LOCK_SPEED = 15.0 / 3.6
 
 
 def decel_bound(mu_peak: float, vehicle: VehicleParams) -> float:
@@ -160,6 +162,9 @@ class RunMetrics:
         Largest and mean front slip magnitude while braking [-].
     wheel_lock_s : float
         Time with front ``|kappa| > 0.5`` while ``U > 2 m/s`` [s].
+    wheel_lock_longest_s : float
+        Longest continuous time with front ``|kappa| > 0.5`` while ``U > 15 km/h``
+        [s] (SPEC 11; FMVSS 135 allows 0.1 s).
     friction_utilisation_mean : float
         Mean of ``|F_x,front| / (mu_peak F_z,front)`` while braking [-].
     bound_distance_m, bound_time_s : float
@@ -177,6 +182,7 @@ class RunMetrics:
     peak_abs_slip: float
     mean_abs_slip: float
     wheel_lock_s: float
+    wheel_lock_longest_s: float
     friction_utilisation_mean: float
     bound_distance_m: float
     bound_time_s: float
@@ -186,6 +192,13 @@ class RunMetrics:
 
     def as_dict(self) -> dict:
         return asdict(self)
+
+
+def longest_run(mask: np.ndarray) -> int:
+    """Length of the longest run of consecutive True values in ``mask``."""
+    m = np.concatenate([[False], np.asarray(mask, dtype=bool), [False]])
+    edges = np.flatnonzero(np.diff(m.astype(np.int8)))
+    return int((edges[1::2] - edges[::2]).max()) if edges.size else 0
 
 
 def compute_metrics(signals: dict[str, np.ndarray], dt: float, v0: float, v_stop: float,
@@ -207,6 +220,8 @@ def compute_metrics(signals: dict[str, np.ndarray], dt: float, v0: float, v_stop
         peak_abs_slip=float(kappa.max()) if kappa.size else 0.0,
         mean_abs_slip=float(kappa.mean()) if kappa.size else 0.0,
         wheel_lock_s=float(locked.sum() * dt),
+        wheel_lock_longest_s=longest_run(
+            (np.abs(signals["kappa_front"]) > LOCK_SLIP) & (U > FMVSS_LOCK_SPEED)) * dt,
         friction_utilisation_mean=float(util.mean()) if util.size else 0.0,
         bound_distance_m=bound.distance,
         bound_time_s=bound.time,

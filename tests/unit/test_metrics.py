@@ -1,5 +1,6 @@
 """The analytic bound (SPEC 8) and run metrics."""
 
+import numpy as np
 import pytest
 
 from dcee_abs import (DRY, SNOW, WET, DistanceSwitchRoad, TimeSwitchRoad, UniformRoad,
@@ -47,3 +48,23 @@ def test_closed_forms_agree_with_integration(road):
     numeric = _integrated_bound(road, 25.0, 0.5, VEH)
     assert numeric.distance == pytest.approx(exact.distance, rel=2e-4)
     assert numeric.time == pytest.approx(exact.time, rel=2e-4)
+
+
+def test_longest_run_of_locked_samples():
+    from dcee_abs.metrics import longest_run
+    assert longest_run(np.array([], dtype=bool)) == 0
+    assert longest_run(np.array([False, False])) == 0
+    assert longest_run(np.array([True, True, False, True, True, True, False])) == 3
+    assert longest_run(np.array([True] * 5)) == 5
+
+
+def test_no_abs_locks_longer_than_fmvss_allows_and_the_oracle_never():
+    from dcee_abs import make_controller, simulate
+    locked = simulate(make_controller("none"), "wet", 10.0, seed=0).metrics
+    # The front wheels lock at once and slide down to 15 km/h at the sliding friction
+    # mu(-1) with the front load transferred: (10 m/s - 15 km/h) / a_slide.
+    a_slide = decel_bound(-float(WET.mu(-1.0)), VEH)
+    assert locked.wheel_lock_longest_s == pytest.approx((10.0 - 15 / 3.6) / a_slide, rel=0.03)
+    assert locked.wheel_lock_longest_s <= locked.wheel_lock_s
+    assert simulate(make_controller("oracle"), "wet", 10.0, seed=0).metrics \
+        .wheel_lock_longest_s == 0.0

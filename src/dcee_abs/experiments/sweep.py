@@ -309,10 +309,12 @@ def sweep_report(out) -> list[Path]:
         ratio = g["distance_ratio"].astype(float)
         rows.append([c, s, len(g), f"{ratio.mean():.4f}", f"{ratio.std(ddof=0):.4f}",
                      f"{ratio.max():.4f}", f"{g['wheel_lock_s'].max():.3f}",
+                     f"{g['wheel_lock_longest_s'].max():.3f}" if "wheel_lock_longest_s" in g
+                     else "-",
                      f"{g['stop_distance_m'].mean():.2f}"])
     lines = [f"# Sweep report: {out}", "", f"{len(df)} runs.", "",
              table(["controller", "surface", "runs", "ratio mean", "ratio sd", "ratio worst",
-                    "lock s worst", "distance m mean"], rows), ""]
+                    "lock s worst", "longest lock s worst", "distance m mean"], rows), ""]
     report = out / "summary.md"
     with atomic_path(report) as tmp:
         tmp.write_text("\n".join(lines))
