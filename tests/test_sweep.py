@@ -136,3 +136,38 @@ def test_bad_campaign_file(tmp_path, capsys, text, needle):
     assert main(["sweep", str(path), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and needle in err, err
+
+
+def test_campaign_draws_surfaces_from_a_named_distribution(tmp_path):
+    from dcee_abs.experiments.sweep import load_campaign
+    from dcee_abs.road import parse_road
+    path = tmp_path / "w.toml"
+    path.write_text('controllers = ["oracle"]\nspeeds = [5.0]\nseeds = [0]\n'
+                    'surfaces = ["dry", { sample = 4, seed = 7, from = "world" }, '
+                    '{ sample = 2, seed = 7, from = "ice" }]\n')
+    camp = load_campaign(path)
+    names = [c.surface for c in camp.cells]
+    assert len(names) == 7 and names[0] == "dry"
+    assert names == [c.surface for c in load_campaign(path).cells]     # the seed decides
+    ice = [parse_road(n).surface for n in names[5:]]
+    assert all(0.05 <= s.D <= 0.15 for s in ice)
+    world = [parse_road(n).surface for n in names[1:5]]
+    assert all(0.02 <= -s.optimal_slip <= 0.5 and 1.0 <= s.C <= 2.0 for s in world)
+
+
+@pytest.mark.parametrize("spec,needle", [
+    ('{ sample = 0, from = "world" }', "sample = 0"),
+    ('{ sample = 2.5 }', "sample = 2.5"),
+    ('{ sample = 3, from = "mars" }', "'mars' is not a distribution"),
+    ('{ sample = 3, seed = -1 }', "seed = -1"),
+    ('{ sample = 3, colour = "red" }', "unknown key 'colour'"),
+    ('3', "must be a road string or a table"),
+])
+def test_bad_sample_tables_are_named(tmp_path, spec, needle):
+    from dcee_abs.errors import InputError
+    from dcee_abs.experiments.sweep import load_campaign
+    path = tmp_path / "w.toml"
+    path.write_text(f'controllers = ["oracle"]\nspeeds = [5.0]\nseeds = [0]\nsurfaces = [{spec}]\n')
+    with pytest.raises(InputError) as err:
+        load_campaign(path)
+    assert needle in str(err.value)

@@ -88,6 +88,27 @@ def _fail(key, value, why):
     raise InputError(f"campaign key {key!r} = {value!r}: {why}")
 
 
+def _sampled_surfaces(spec: dict) -> list[str]:
+    """The surfaces of ``{ sample = N, seed = S, from = NAME }``: ``N`` draws from the
+    named distribution (:data:`~dcee_abs.road.surfaces.DISTRIBUTIONS`) with
+    ``numpy.random.default_rng(S)``, each as its ``B,C,D,E`` text."""
+    from ..road.surfaces import DISTRIBUTIONS
+    known = {"sample", "seed", "from"}
+    for key in spec:
+        if key not in known:
+            _fail("surfaces", spec, f"unknown key {key!r} in a sample table (known: "
+                                    f"{', '.join(sorted(known))})")
+    n, seed, name = spec.get("sample"), spec.get("seed", 0), spec.get("from", "world")
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 100_000:
+        _fail("surfaces", spec, f"sample = {n!r} must be an integer from 1 to 100000")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        _fail("surfaces", spec, f"seed = {seed!r} must be an integer >= 0")
+    if name not in DISTRIBUTIONS:
+        _fail("surfaces", spec, f"from = {name!r} is not a distribution (known: "
+                                f"{', '.join(sorted(DISTRIBUTIONS))})")
+    return [s.name for s in DISTRIBUTIONS[name].sample(n, np.random.default_rng(seed))]
+
+
 def load_campaign(path) -> Campaign:
     """Read and validate a campaign file.
 
@@ -114,13 +135,20 @@ def load_campaign(path) -> Campaign:
     for c in data["controllers"]:
         if c not in CONTROLLERS:
             _fail("controllers", c, f"unknown controller (known: {', '.join(sorted(CONTROLLERS))})")
+    surfaces = []
     for s in data["surfaces"]:
+        if isinstance(s, dict):
+            surfaces += _sampled_surfaces(s)
+            continue
         if not isinstance(s, str):
-            _fail("surfaces", s, "must be a string")
+            _fail("surfaces", s, "must be a road string or a table { sample = N, seed = S, "
+                                 "from = NAME }")
         try:
             parse_road(s)
         except InputError as exc:
             _fail("surfaces", s, str(exc))
+        surfaces.append(s)
+    data = {**data, "surfaces": surfaces}
     for v in data["speeds"]:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
             _fail("speeds", v, "speeds must be numbers > 0 [m/s]")

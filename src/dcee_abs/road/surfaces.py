@@ -139,3 +139,62 @@ WET = Surface(*TABLE_2["wet"], "wet")
 SNOW = Surface(*TABLE_2["snow"], "snow")
 
 PRESETS: dict[str, Surface] = {s.name: s for s in (DRY, WET, SNOW)}
+
+
+@dataclass(frozen=True)
+class SurfaceDistribution:
+    """Surfaces drawn at random from ranges of the Magic Formula coefficients (SPEC 11).
+
+    ``B``, ``C`` and ``E`` uniform on their ranges, ``D`` log-uniform (grip from
+    ice to dry asphalt spans a factor of 28), and a draw whose peak lies outside
+    ``peak_slip`` (braking slip magnitude) drawn again.  Each surface is named by
+    its coefficients rounded to six significant digits, ``"B,C,D,E"``, which is
+    also its text in the road grammar: the name alone reproduces the surface.
+
+    Parameters
+    ----------
+    name : str
+    B, C, E : (float, float)
+        Uniform ranges [-].
+    D : (float, float)
+        Log-uniform range of the peak factor [-].
+    peak_slip : (float, float)
+        Accepted magnitudes of the optimal slip [-].
+    """
+
+    name: str
+    B: tuple[float, float] = (4.0, 30.0)
+    C: tuple[float, float] = (1.0, 2.0)
+    D: tuple[float, float] = (0.05, 1.4)
+    E: tuple[float, float] = (-15.0, 1.0)
+    peak_slip: tuple[float, float] = (0.02, 0.5)
+
+    def sample(self, n: int, rng: np.random.Generator) -> list[Surface]:
+        """``n`` surfaces, drawn from ``rng`` only (the same seed, the same surfaces)."""
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise InputError(f"sample size {n!r} must be an integer >= 1")
+        out: list[Surface] = []
+        tries = 0
+        while len(out) < n:
+            tries += 1
+            if tries > 100 * n + 1000:
+                raise InputError(f"distribution {self.name!r}: too few draws have their "
+                                 f"peak slip in {self.peak_slip}")
+            u = rng.random(4)
+            B = self.B[0] + (self.B[1] - self.B[0]) * u[0]
+            C = self.C[0] + (self.C[1] - self.C[0]) * u[1]
+            D = self.D[0] * (self.D[1] / self.D[0]) ** u[2]
+            E = self.E[0] + (self.E[1] - self.E[0]) * u[3]
+            text = ",".join(f"{x:.6g}" for x in (B, C, D, E))
+            s = Surface(*(float(x) for x in text.split(",")))
+            if self.peak_slip[0] <= -s.optimal_slip <= self.peak_slip[1]:
+                out.append(s)
+        return out
+
+
+#: The world of SPEC 11: every road from ice to dry, tyre curves outside the paper's prior.
+WORLD = SurfaceDistribution("world")
+#: Ice-like roads (peak friction 0.05-0.15), the world's ranges otherwise.
+ICE = SurfaceDistribution("ice", D=(0.05, 0.15))
+#: Distributions by name, for campaign files (``from = "world"``).
+DISTRIBUTIONS: dict[str, SurfaceDistribution] = {d.name: d for d in (WORLD, ICE)}
