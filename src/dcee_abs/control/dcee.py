@@ -38,6 +38,7 @@ from ..paper import DCEE_M, DCEE_SIGMA_F
 from ..road._kernels import slip
 from ..road.tyre import U_FLOOR
 from . import _kernels as kernels
+from .safety import LockGuard
 from .base import ControlContext, Measurement
 
 #: Torque increments per control period [N m], the default action set (see docs/dcee.md).
@@ -97,19 +98,25 @@ class DCEEController:
     prior : UniformPrior, optional
         The inner filter's prior (default: the paper's, Section V; see
         :class:`~dcee_abs.estimation.UniformPrior`).
+    guard : LockGuard, True or None
+        The safety layer between DCEE's choice and the brake
+        (:class:`~dcee_abs.control.safety.LockGuard`; True: its defaults).  Off by
+        default until the world campaign has measured it (``docs/robustness.md``).
     """
 
     name: ClassVar[str] = "dcee"
     needs_truth: ClassVar[bool] = False
     diagnostic_fields: ClassVar[tuple[str, ...]] = (
-        "tau", "F_bar", "F_star_bar", "P", "J", "D_est", "kappa_est", "n_eff", "resets")
+        "tau", "F_bar", "F_star_bar", "P", "J", "D_est", "kappa_est", "n_eff", "resets",
+        *LockGuard.fields)
 
     def __init__(self, particles: int = 2000, actions=DEFAULT_ACTIONS, M: int = DCEE_M,
                  sigma_f: float = DCEE_SIGMA_F, cost: str = "squared", retrogressive: bool = True,
                  trigger: str = "innovation", roughening=DEFAULT_ROUGHENING,
                  gap_reset: tuple[float, float] | None = DEFAULT_GAP_RESET,
                  relative_roughening=DEFAULT_RELATIVE_ROUGHENING, step_ratio: float = 2.0,
-                 step_ratio_below: float = 1.0, prior: UniformPrior | None = None) -> None:
+                 step_ratio_below: float = 1.0, prior: UniformPrior | None = None,
+                 guard: LockGuard | bool | None = None) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
             raise ValueError(f"actions {actions!r} must be two or more finite increments")
@@ -137,6 +144,11 @@ class DCEEController:
         if prior is not None and not isinstance(prior, UniformPrior):
             raise ValueError(f"prior {prior!r} must be a UniformPrior")
         self.prior = prior
+        if guard is True:
+            guard = LockGuard()
+        if guard is not None and guard is not False and not isinstance(guard, LockGuard):
+            raise ValueError(f"guard {guard!r} must be a LockGuard, True or None")
+        self.guard = guard or None
         self.filter: RegularizedParticleFilter | None = None
         self._resampler = StratifiedResampler()
         self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
@@ -148,7 +160,8 @@ class DCEEController:
                 f"roughening={self.roughening}, relative={self.relative_roughening}, retrogressive="
                 f"{self.trigger if self.retrogressive else 'off'}, gap_reset={self.gap_reset}, "
                 f"step_ratio={self.step_ratio:g} below {self.step_ratio_below:g} m/s"
-                + ("" if self.prior is None else f", prior {self.prior}"))
+                + ("" if self.prior is None else f", prior {self.prior}")
+                + (", guard off" if self.guard is None else f", guard {self.guard.slip_release:g}"))
 
     @property
     def diagnostics(self):
@@ -159,7 +172,9 @@ class DCEEController:
                           "D_est": float(mean[COL["D"]]),
                           "kappa_est": float(slip(mean[COL["omega_f"]], mean[COL["U"]],
                                                   self._ctx.vehicle.R, U_FLOOR)),
-                          "n_eff": n_eff, "resets": resets}
+                          "n_eff": n_eff, "resets": resets,
+                          **(self.guard.diagnostics if self.guard is not None
+                             else dict.fromkeys(LockGuard.fields, 0.0))}
         return self._diag
 
     @property
@@ -178,6 +193,8 @@ class DCEEController:
             regulariser=GaussianKernelRegulariser(floor=self.roughening,
                                                   relative_floor=self.relative_roughening)
             if self.roughening or self.relative_roughening else None)
+        if self.guard is not None:
+            self.guard.reset(context)
         self._u = 0.0
         self._P: float | None = None
         self._gap_time = 0.0
@@ -200,6 +217,8 @@ class DCEEController:
         a = int(np.argmin(J))
         self._P = float(P[a])
         self._u = float(u[a])
+        if self.guard is not None:
+            self._u = self.guard.apply(measurement, self._u)
         self._watch_gap(measurement.t, float(F_bar[a]), float(F_star_bar[a]))
         # The diagnostics record is assembled when read, outside the control step.
         self._last = (float(u[a] - u_prev), float(F_bar[a]), float(F_star_bar[a]), self._P,

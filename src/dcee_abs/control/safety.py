@@ -1,0 +1,131 @@
+"""A safety layer a controller cannot argue with: release before lock, never stop braking.
+
+An ABS must first never hold a wheel locked and never leave the car without
+brakes (SPEC 11); only then is it fast.  :class:`LockGuard` sits between a
+controller and the brake and sees only the measurements, not the controller's
+beliefs, so a wrong estimate cannot talk it out of acting:
+
+* **Release.** From the measured speeds (the baselines' filters:
+  :class:`~dcee_abs.control.signals.SpeedConditioner`) it forms the front slip;
+  when it passes ``-slip_release`` above ``min_speed`` the wheel is going to
+  lock on whatever surface this is, and the torque is cut by ``release_factor``
+  every period until the slip is back within ``slip_recover``.  The torque at
+  which the release began is then a ceiling (times ``hold_factor``) for
+  ``hold_time``, so the controller cannot drive the wheel straight back.
+* **Floor.** Outside a release, and while the slip is within ``slip_recover``,
+  the torque is at least ``floor_friction`` times the front tyre's static load
+  times the radius: braking at a friction below the lowest peak of any road
+  (SPEC 11: 0.05).  (Past the peak of a curve whose friction collapses, C near 2,
+  even that would hold the wheel back.)
+* **Fallback.** When the controller has asked for less than the floor for
+  ``stall_time`` while the car still moves, its estimate is taken as lost and
+  the guard brakes on its own: the slip law of the baselines holding
+  ``fallback_slip`` (a slip that brakes on every road of SPEC 11's world), until
+  the controller asks for more again.
+
+Its record (``guard_release``, ``guard_fallback``, ``guard_releases``) joins the
+controller's diagnostics.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from .base import ControlContext, Measurement
+from .signals import SpeedConditioner
+from .slip_law import slip_tracking_torque
+
+
+@dataclass
+class LockGuard:
+    """Release on incipient lock, keep braking when the controller stalls (module doc).
+
+    Parameters
+    ----------
+    slip_release : float
+        Front slip magnitude that starts a release [-].
+    slip_recover : float
+        Slip magnitude below which the release ends [-].
+    release_factor : float
+        Torque multiplier per period while releasing [-].
+    hold_factor, hold_time : float
+        After a release the torque stays below ``hold_factor`` times the torque
+        at which it began [-], for ``hold_time`` [s].
+    floor_friction : float
+        Friction of the floor torque [-].
+    stall_time : float
+        Time below the floor after which the controller counts as stalled [s].
+    fallback_slip : float
+        Slip the fallback holds [-] (negative).
+    min_speed : float
+        Body speed below which the guard steps aside [m/s] (the slip is noise there).
+    """
+
+    slip_release: float = 0.3
+    slip_recover: float = 0.15
+    release_factor: float = 0.5
+    hold_factor: float = 0.9
+    hold_time: float = 0.3
+    floor_friction: float = 0.03
+    stall_time: float = 0.2
+    fallback_slip: float = -0.06
+    min_speed: float = 1.0
+    diagnostics: dict = field(default_factory=dict, init=False)
+
+    fields = ("guard_release", "guard_fallback", "guard_releases")
+
+    def __post_init__(self):
+        if not 0 < self.slip_recover < self.slip_release < 1:
+            raise ValueError(f"slip_recover {self.slip_recover!r} and slip_release "
+                             f"{self.slip_release!r} must satisfy 0 < recover < release < 1")
+        if not (0 < self.release_factor < 1 and 0 < self.hold_factor <= 1):
+            raise ValueError("release_factor must be in (0, 1) and hold_factor in (0, 1]")
+        if not (self.floor_friction >= 0 and self.stall_time > 0 and self.hold_time >= 0):
+            raise ValueError("floor_friction >= 0, stall_time > 0 and hold_time >= 0 needed")
+        if not -1 < self.fallback_slip < 0:
+            raise ValueError(f"fallback_slip {self.fallback_slip!r} must be in (-1, 0)")
+
+    def reset(self, context: ControlContext) -> None:
+        v = context.vehicle
+        self._ctx = context
+        self._sc = SpeedConditioner(v, context.dt)
+        self._floor = v.R * self.floor_friction * v.static_axle_loads[0] / 2.0
+        self._releasing = False
+        self._ceiling = float("inf")
+        self._ceiling_until = -1.0
+        self._stalled_for = 0.0
+        self._releases = 0
+        self.diagnostics = dict.fromkeys(self.fields, 0.0)
+
+    def apply(self, measurement: Measurement, proposed: float) -> float:
+        """The torque to apply [N m] given the controller's ``proposed`` one."""
+        sc, t, dt = self._sc, measurement.t, self._ctx.dt
+        sc.update(measurement.y, measurement.u_prev)
+        u = proposed
+        fallback = False
+        if sc.U > self.min_speed:
+            if not self._releasing and sc.kappa < -self.slip_release:
+                self._releasing = True
+                self._releases += 1
+                self._ceiling = self.hold_factor * measurement.u_prev
+            if self._releasing:
+                if sc.kappa > -self.slip_recover:
+                    self._releasing = False
+                    self._ceiling_until = t + self.hold_time
+                else:
+                    u = min(u, self.release_factor * measurement.u_prev)
+            if not self._releasing:
+                if t <= self._ceiling_until:
+                    u = min(u, self._ceiling)
+                self._stalled_for = self._stalled_for + dt if proposed < self._floor else 0.0
+                if sc.kappa > -self.slip_recover:       # not past the peak: brake at least this
+                    if self._stalled_for >= self.stall_time:
+                        fallback = True
+                        u = max(u, slip_tracking_torque(sc.kappa, self.fallback_slip, sc.U,
+                                                        -sc.decel, sc.Fx, self._ctx.vehicle))
+                    u = max(u, self._floor)
+        u = min(max(u, 0.0), self._ctx.u_max)
+        self.diagnostics = {"guard_release": float(self._releasing),
+                            "guard_fallback": float(fallback),
+                            "guard_releases": float(self._releases)}
+        return u
