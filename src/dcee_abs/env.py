@@ -54,6 +54,8 @@ V_STOP = 0.5
 DT = 1e-3
 #: Reward lost per period with a front wheel locked (see the module doc).
 LOCK_PENALTY = 1.0
+#: Longest run [control periods]: 2000 s at 1 ms, about 1 GB of recorded series.
+MAX_STEPS = 2_000_000
 
 
 @dataclass(frozen=True)
@@ -163,7 +165,13 @@ class BrakingEnv:
         self.bound: BrakingBound = stopping_bound(road, self.v0, self.v_stop, self.vehicle)
         t_max = self._t_max_given
         self.t_max = 3.0 * self.bound.time + 2.0 if t_max is None else float(t_max)
-        self.max_steps = int(math.ceil(self.t_max / self.dt)) + 1
+        steps = math.ceil(self.t_max / self.dt) + 1
+        if steps > MAX_STEPS:
+            raise InputError(
+                f"a stop from {self.v0:g} m/s on {getattr(road, 'name', road)} may take "
+                f"{self.t_max:.3g} s (t_max; the ideal stop takes {self.bound.time:.3g} s): more "
+                f"than {MAX_STEPS} control periods of {self.dt:g} s; lower the speed or t_max")
+        self.max_steps = int(steps)
         self.plant = SevenDofPlant(self.vehicle, road, substep=self.substep)
 
     # ------------------------------------------------------------------ API

@@ -143,3 +143,12 @@ def test_the_inner_filter_takes_the_given_prior():
     assert c.filter.prior is prior and "prior" in c.describe()
     with pytest.raises(ValueError, match="UniformPrior"):
         DCEEController(prior=(4.0, 60.0))
+
+
+@pytest.mark.parametrize("n", [-5, 0, 1, 2.7, True, 10 ** 8, "100"])
+def test_particle_counts_that_are_not_counts_are_named(n):
+    with pytest.raises(ValueError, match="particle count"):
+        DCEEController(particles=n)
+    from dcee_abs.estimation import RegularizedParticleFilter
+    with pytest.raises(ValueError, match="particle count"):
+        RegularizedParticleFilter(n=n)

@@ -107,3 +107,11 @@ def test_non_finite_torque_is_refused():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="torque"):
         env.step(math.nan)
+
+
+@pytest.mark.parametrize("road,v0", [("dry", 1e6), ("5,1e-9,1,-1", 20.0), ("5,1.4,1e-300,-1", 20.0)])
+def test_a_run_too_long_to_record_is_refused_with_its_length(road, v0):
+    with pytest.raises(InputError, match="control periods"):
+        BrakingEnv(road, v0)
+    with pytest.raises(InputError, match="control periods"):
+        BrakingEnv("dry", 20.0, t_max=1e5)

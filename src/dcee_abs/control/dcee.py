@@ -34,6 +34,7 @@ from ..estimation import (DoubleCornerModel, GaussianKernelRegulariser, Regulari
                           StratifiedResampler, UniformPrior)
 from ..estimation.model import check_substep_settings
 from ..estimation.particles import COL
+from ..estimation.rpf import check_particle_count
 from ..paper import DCEE_M, DCEE_SIGMA_F
 from ..road._kernels import slip
 from ..road.tyre import U_FLOOR
@@ -126,6 +127,7 @@ class DCEEController:
             raise ValueError(f"sigma_f={sigma_f!r} N must be > 0")
         if cost not in ("squared", "literal"):
             raise ValueError(f"cost {cost!r} must be 'squared' or 'literal'")
+        check_particle_count(particles)
         self.particles = int(particles)
         self.actions = actions
         self.M = int(M)

@@ -95,6 +95,19 @@ class Posterior:
         return float(self.mean[COL[name]])
 
 
+#: Most particles a filter may have: each takes about 1 kB over a step (the state, its
+#: prediction, the resampling copies and the jitter), so this is about 1 GB.
+MAX_PARTICLES = 1_000_000
+
+
+def check_particle_count(n) -> None:
+    """Raise ``ValueError`` naming ``n`` unless it is an integer from 2 to
+    :data:`MAX_PARTICLES` (a bool or a fraction is not a count)."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 2 <= n <= MAX_PARTICLES:
+        raise ValueError(f"particle count {n!r} must be an integer from 2 to {MAX_PARTICLES} "
+                         "(about 1 kB of memory each)")
+
+
 class RegularizedParticleFilter:
     """Joint estimation of ``[U, omega_f, omega_r]`` and ``[B, C, D, E]``.
 
@@ -130,8 +143,7 @@ class RegularizedParticleFilter:
                  likelihood: GaussianLikelihood | None = None, resampler=None, threshold=None,
                  regulariser=None, move=None, trigger=DEFAULT_TRIGGER,
                  support: str = "prior") -> None:
-        if int(n) != n or n < 2:
-            raise ValueError(f"particle count n={n!r} must be an integer >= 2")
+        check_particle_count(n)
         vehicle = vehicle or VehicleParams()
         self.n = int(n)
         self.model = model or DoubleCornerModel(vehicle, dt=dt)
