@@ -171,3 +171,84 @@ def test_bad_sample_tables_are_named(tmp_path, spec, needle):
     with pytest.raises(InputError) as err:
         load_campaign(path)
     assert needle in str(err.value)
+
+
+SMALL = 'controllers = ["oracle", "none"]\nsurfaces = ["dry"]\nspeeds = [2.0]\nseeds = [0, 1]\n'
+
+
+def _sweep(tmp_path, text, out="o", code=0):
+    path = tmp_path / f"{out}.toml"
+    path.write_text(text)
+    assert main(["sweep", str(path), "--out", str(tmp_path / out), "--workers", "1"]) == code
+    return tmp_path / out
+
+
+def test_resume_verifies_every_record_and_reruns_what_fails(tmp_path, capsys):
+    out = _sweep(tmp_path, SMALL)
+    before = _rows(out)
+    files = sorted((out / "runs").glob("*.json"))
+    files[0].write_text(files[0].read_text()[:40])                       # truncated
+    files[1].write_text(files[2].read_text())                            # another cell's row
+    import re
+    text = files[3].read_text()
+    altered = re.sub(r'"stop_distance_m": [0-9.e+-]+', '"stop_distance_m": 1.0', text)
+    assert altered != text
+    files[3].write_text(altered)                                         # an altered number
+    capsys.readouterr()
+    assert main(["sweep", str(tmp_path / "o.toml"), "--out", str(out), "--workers", "1"]) == 0
+    err = capsys.readouterr().err
+    assert "3 to run" in err and err.count("not a whole record") == 3
+    pd.testing.assert_frame_equal(_rows(out), before)
+
+
+def test_a_directory_belongs_to_one_campaign(tmp_path, capsys):
+    out = _sweep(tmp_path, SMALL)
+    other = tmp_path / "other.toml"
+    other.write_text(SMALL.replace("[2.0]", "[2.5]"))
+    assert main(["sweep", str(other), "--out", str(out)]) == 2
+    assert "another campaign" in capsys.readouterr().err
+
+
+def test_duplicate_cells_run_once(tmp_path, capsys):
+    out = _sweep(tmp_path, SMALL.replace('["dry"]', '["dry", "dry"]'))
+    assert len(pd.read_parquet(out / "runs.parquet")) == 4
+    assert "listed twice" in capsys.readouterr().err
+
+
+def test_a_failing_cell_is_a_row_and_the_sweep_goes_on(tmp_path, capsys):
+    text = ('controllers = ["oracle", "dcee"]\nsurfaces = ["dry"]\nspeeds = [2.0]\nseeds = [0]\n'
+            '[settings.dcee]\nparticles = 50\ntrigger = "bogus"\n')
+    out = _sweep(tmp_path, text, code=1)
+    frame = pd.read_parquet(out / "runs.parquet")
+    assert len(frame) == 2
+    bad = frame[frame.cell_controller == "dcee"].iloc[0]
+    assert "bogus" in bad["error"] and not bad["stopped"]
+    assert main(["sweep-report", str(out)]) == 0
+    report = (out / "summary.md").read_text()
+    assert "1 failed" in report and "bogus" in report
+
+
+def test_report_counts_a_run_that_did_not_stop_as_the_worst(tmp_path):
+    text = ('controllers = ["none"]\nsurfaces = ["wet"]\nspeeds = [5.0]\nseeds = [0]\n'
+            't_max = 0.2\n')
+    out = _sweep(tmp_path, text)
+    assert main(["sweep-report", str(out)]) == 0
+    report = (out / "summary.md").read_text()
+    assert "1 did not stop" in report and "inf (did not stop)" in report
+
+
+def test_asking_for_time_series_later_writes_them(tmp_path):
+    out = _sweep(tmp_path, SMALL)
+    assert not (out / "timeseries").exists()
+    _sweep(tmp_path, SMALL + "timeseries = true\n")
+    assert len(list((out / "timeseries").glob("*.parquet"))) == 4
+
+
+def test_report_on_an_empty_or_damaged_sweep_is_one_line(tmp_path, capsys):
+    (tmp_path / "e" / "runs").mkdir(parents=True)
+    assert main(["sweep-report", str(tmp_path / "e")]) == 2
+    out = _sweep(tmp_path, SMALL)
+    (out / "runs.parquet").write_bytes((out / "runs.parquet").read_bytes()[:100])
+    capsys.readouterr()
+    assert main(["sweep-report", str(out)]) == 2
+    assert capsys.readouterr().err.count("\n") == 1

@@ -259,13 +259,21 @@ def _cmd_sweep(args) -> int:
     from .io import prepare_out_dir
 
     campaign = load_campaign(args.campaign)
+    if campaign.duplicates:
+        print(f"dcee-abs: warning: {campaign.duplicates} cell(s) of {args.campaign} are listed "
+              "twice; each runs once", file=sys.stderr)
     out = prepare_out_dir(args.out)
     if args.scheduler and args.workers:
         raise InputError("--workers is for local runs; the Dask cluster has its own")
     path = run_campaign(campaign, out, workers=args.workers or os.cpu_count() or 1,
                         scheduler=args.scheduler)
-    print(f"wrote {path} ({len(campaign.cells)} runs); summary: dcee-abs sweep-report {out}")
-    return 0
+    import pandas as pd
+    frame = pd.read_parquet(path)
+    failed = int((frame["error"].fillna("") != "").sum()) if "error" in frame else 0
+    print(f"wrote {path} ({len(frame)} runs of {len(campaign.cells)}"
+          + (f", {failed} failed: see dcee-abs sweep-report" if failed else "")
+          + f"); summary: dcee-abs sweep-report {out}")
+    return 1 if failed or len(frame) != len(campaign.cells) else 0
 
 
 def _cmd_tyre(args) -> int:

@@ -82,6 +82,7 @@ class Campaign:
 
     cells: tuple[Cell, ...]
     source: dict = field(default_factory=dict)
+    duplicates: int = 0
 
 
 def _fail(key, value, why):
@@ -174,23 +175,32 @@ def load_campaign(path) -> Campaign:
             make_controller(c, **kw)
         except InputError as exc:
             _fail(f"settings.{c}", kw, str(exc))
-    cells = tuple(
-        Cell(c, s, float(v), int(seed), tuple(sorted(settings.get(c, {}).items())),
-             None if t_max is None else float(t_max), timeseries)
-        for c in data["controllers"] for s in data["surfaces"] for v in data["speeds"]
-        for seed in data["seeds"])
-    return Campaign(cells, data)
+    grid = [Cell(c, s, float(v), int(seed), tuple(sorted(settings.get(c, {}).items())),
+                 None if t_max is None else float(t_max), timeseries)
+            for c in data["controllers"] for s in data["surfaces"] for v in data["speeds"]
+            for seed in data["seeds"]]
+    cells = tuple({c.key: c for c in grid}.values())        # a cell listed twice runs once
+    return Campaign(cells, data, duplicates=len(grid) - len(cells))
 
 
 def run_cell(cell: Cell) -> dict:
-    """Run one cell; return its flat row (and the time series if asked)."""
+    """Run one cell; return its flat row (and the time series if asked).
+
+    A cell that fails (the controller raises, the plant diverges, a setting the
+    validation let through) becomes a row with ``error`` set and ``stopped``
+    false, so that the campaign goes on and the failure is counted, not lost.
+    """
     from .. import simulate
-    controller = make_controller(cell.controller, **dict(cell.settings))
-    r = simulate(controller, parse_road(cell.surface), cell.speed,
-                 seed=np.random.SeedSequence(cell.seed), t_max=cell.t_max)
     row = {"cell": cell.key, "cell_controller": cell.controller, "cell_surface": cell.surface,
            "cell_speed_mps": cell.speed, "cell_seed": cell.seed,
-           "cell_settings": json.dumps(dict(cell.settings), sort_keys=True)}
+           "cell_settings": json.dumps(dict(cell.settings), sort_keys=True), "error": ""}
+    try:
+        controller = make_controller(cell.controller, **dict(cell.settings))
+        r = simulate(controller, parse_road(cell.surface), cell.speed,
+                     seed=np.random.SeedSequence(cell.seed), t_max=cell.t_max)
+    except Exception as exc:                      # noqa: BLE001 - recorded, not hidden
+        row.update(stopped=False, error=f"{type(exc).__name__}: {exc}")
+        return {"row": row}
     summary = r.summary()
     estimator = summary.pop("estimator", None) or {}
     row.update(summary)
@@ -202,14 +212,47 @@ def run_cell(cell: Cell) -> dict:
     return out
 
 
+def _checksum(row: dict) -> str:
+    return hashlib.sha256(json.dumps(row, sort_keys=True, default=float).encode()).hexdigest()
+
+
 def _save(out: Path, cell: Cell, result: dict) -> None:
     if "timeseries" in result:
         import pandas as pd
         (out / "timeseries").mkdir(exist_ok=True)
         with atomic_path(out / "timeseries" / f"{cell.key}.parquet") as tmp:
             pd.DataFrame(result["timeseries"]).to_parquet(tmp, index=False)
+    row = json.loads(json.dumps(result["row"], default=float))
+    record = {"cell": cell.key, "sha256": _checksum(row), "row": row}
     with atomic_path(out / "runs" / f"{cell.key}.json") as tmp:
-        tmp.write_text(json.dumps(result["row"], default=float))
+        tmp.write_text(json.dumps(record))
+
+
+def read_record(path: Path, key: str | None = None) -> dict | None:
+    """The row of a saved run, or None when the file is not a whole, unaltered record
+    (of cell ``key``, when given)."""
+    try:
+        record = json.loads(path.read_text())
+        row = record["row"]
+        ok = (isinstance(row, dict) and record["sha256"] == _checksum(row)
+              and row.get("cell") == record["cell"] and (key is None or record["cell"] == key))
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return row if ok else None
+
+
+def _done(out: Path, cell: Cell, log) -> bool:
+    """Whether ``cell`` has a verified record (and its time series when asked)."""
+    path = out / "runs" / f"{cell.key}.json"
+    if not path.exists():
+        return False
+    if read_record(path, cell.key) is None:
+        log(f"sweep: warning: {path} is not a whole record of this cell: running it again")
+        path.unlink()
+        return False
+    if cell.timeseries and not (out / "timeseries" / f"{cell.key}.parquet").exists():
+        return False
+    return True
 
 
 def _require_pandas():
@@ -243,7 +286,8 @@ def run_campaign(campaign: Campaign, out, workers: int = 1, scheduler: str | Non
     _require_pandas()
     out = Path(out)
     (out / "runs").mkdir(parents=True, exist_ok=True)
-    todo = [c for c in campaign.cells if not (out / "runs" / f"{c.key}.json").exists()]
+    _claim(out, campaign)
+    todo = [c for c in campaign.cells if not _done(out, c, log)]
     done = len(campaign.cells) - len(todo)
     log(f"sweep: {len(campaign.cells)} runs, {done} already done, {len(todo)} to run"
         + (f" on {scheduler}" if scheduler else f" on {workers} local worker(s)"))
@@ -262,6 +306,24 @@ def run_campaign(campaign: Campaign, out, workers: int = 1, scheduler: str | Non
         raise
     sys.stderr.write("\n")
     return consolidate(out, campaign)
+
+
+def _claim(out: Path, campaign: Campaign) -> None:
+    """A results directory belongs to one campaign: ``campaign.json`` names its cells'
+    digest; another campaign into the same directory is refused."""
+    digest = hashlib.sha256("\n".join(c.key for c in campaign.cells).encode()).hexdigest()
+    manifest = out / "campaign.json"
+    if manifest.exists():
+        try:
+            held = json.loads(manifest.read_text()).get("digest")
+        except (OSError, ValueError, AttributeError):
+            held = None
+        if held != digest:
+            raise InputError(f"{str(out)!r} holds the results of another campaign "
+                             f"({manifest}): give this one its own --out")
+        return
+    with atomic_path(manifest) as tmp:
+        tmp.write_text(json.dumps({"digest": digest, "cells": len(campaign.cells)}) + "\n")
 
 
 def _run_local(todo, out, workers, progress):
@@ -302,7 +364,11 @@ def consolidate(out, campaign: Campaign | None = None) -> Path:
     out = Path(out)
     rows = {}
     for p in sorted((out / "runs").glob("*.json")):
-        row = json.loads(p.read_text())
+        row = read_record(p, p.stem)
+        if row is None:
+            print(f"sweep: warning: {p} is not a whole record: left out of runs.parquet "
+                  "(run the sweep again to redo it)", file=sys.stderr)
+            continue
         rows[row["cell"]] = row
     if campaign is not None:
         order = [c.key for c in campaign.cells if c.key in rows]
@@ -331,18 +397,43 @@ def sweep_report(out) -> list[Path]:
         if not (out / "runs").is_dir():
             raise InputError(f"{str(out)!r} holds no sweep (no runs.parquet, no runs/)")
         consolidate(out)
-    df = pd.read_parquet(path)
+    try:
+        df = pd.read_parquet(path)
+    except Exception as exc:                      # noqa: BLE001 - a damaged file, said so
+        raise InputError(f"{str(path)!r} cannot be read ({type(exc).__name__}): run the sweep "
+                         "again to rebuild it") from None
+    if df.empty:
+        raise InputError(f"{str(out)!r} holds no finished runs yet")
+    error = df["error"].fillna("").astype(str) if "error" in df else pd.Series("", index=df.index)
+    stopped = df["stopped"].fillna(False).astype(bool) if "stopped" in df else ~error.astype(bool)
     rows = []
     for (c, s), g in df.groupby(["cell_controller", "cell_surface"], sort=False):
-        ratio = g["distance_ratio"].astype(float)
-        rows.append([c, s, len(g), f"{ratio.mean():.4f}", f"{ratio.std(ddof=0):.4f}",
-                     f"{ratio.max():.4f}", f"{g['wheel_lock_s'].max():.3f}",
-                     f"{g['wheel_lock_longest_s'].max():.3f}" if "wheel_lock_longest_s" in g
-                     else "-",
-                     f"{g['stop_distance_m'].mean():.2f}"])
-    lines = [f"# Sweep report: {out}", "", f"{len(df)} runs.", "",
-             table(["controller", "surface", "runs", "ratio mean", "ratio sd", "ratio worst",
-                    "lock s worst", "longest lock s worst", "distance m mean"], rows), ""]
+        ok = stopped[g.index] & (error[g.index] == "")
+        ratio = g["distance_ratio"][ok].astype(float)
+        failed = int((error[g.index] != "").sum())
+        not_stopped = int((~stopped[g.index] & (error[g.index] == "")).sum())
+        # A run that did not stop (or failed) is the worst of its group, never left out.
+        worst = "inf (did not stop)" if not_stopped or failed else f"{ratio.max():.4f}"
+        lock = g["wheel_lock_s"].astype(float) if "wheel_lock_s" in g else pd.Series(dtype=float)
+        longest = (g["wheel_lock_longest_s"].astype(float) if "wheel_lock_longest_s" in g
+                   else pd.Series(dtype=float))
+        rows.append([c, s, len(g), int(ok.sum()), not_stopped, failed,
+                     f"{ratio.mean():.4f}" if ratio.size else "-",
+                     f"{ratio.std(ddof=0):.4f}" if ratio.size else "-", worst,
+                     f"{lock.max():.3f}" if lock.notna().any() else "-",
+                     f"{longest.max():.3f}" if longest.notna().any() else "-",
+                     f"{g['stop_distance_m'][ok].astype(float).mean():.2f}" if ok.any() else "-"])
+    n_failed, n_not = int((error != "").sum()), int((~stopped & (error == "")).sum())
+    lines = [f"# Sweep report: {out}", "",
+             f"{len(df)} runs: {len(df) - n_failed - n_not} stopped, {n_not} did not stop, "
+             f"{n_failed} failed. Ratio mean and sd over the runs that stopped; a group with a "
+             "run that did not stop or failed has the worst ratio inf.", "",
+             table(["controller", "surface", "runs", "stopped", "did not stop", "failed",
+                    "ratio mean", "ratio sd", "ratio worst", "lock s worst",
+                    "longest lock s worst", "distance m mean"], rows), ""]
+    if n_failed:
+        lines += ["Failed runs:", ""] + [f"- `{k}`: {e}" for k, e in
+                                           zip(df["cell"][error != ""], error[error != ""])] + [""]
     report = out / "summary.md"
     with atomic_path(report) as tmp:
         tmp.write_text("\n".join(lines))
@@ -351,8 +442,8 @@ def sweep_report(out) -> list[Path]:
     fig, axes = plt.subplots(1, len(surfaces), figsize=(4 * len(surfaces), 4),
                              constrained_layout=True, squeeze=False)
     for ax, s in zip(axes[0], surfaces):
-        data = [df[(df.cell_surface == s) & (df.cell_controller == c)]["distance_ratio"].astype(float)
-                for c in controllers]
+        data = [df[(df.cell_surface == s) & (df.cell_controller == c) & stopped]
+                ["distance_ratio"].astype(float).dropna() for c in controllers]
         ax.boxplot(data, tick_labels=controllers)
         ax.set_title(s)
         ax.grid(True, axis="y", alpha=0.3)
