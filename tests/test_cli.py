@@ -188,3 +188,52 @@ def test_tyre_mistakes_one_line_exit_2(argv, needle, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and needle in err
+
+
+def test_a_used_out_directory_keeps_only_this_run(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["run", "--speed", "3", "--observer", "rpf", "--particles", "100",
+                 "--out", str(out)]) == 0
+    assert (out / "estimates.png").exists()
+    assert main(["run", "--speed", "3", "--out", str(out), "--format", "parquet"]) == 0
+    assert not (out / "estimates.png").exists() and not (out / "timeseries.csv").exists()
+    assert (out / "timeseries.parquet").exists()
+
+
+@pytest.mark.parametrize("make,needle", [
+    (lambda p: p.mkdir(), "is a directory"),
+    (lambda p: p.write_bytes(b"\xff\xfe\x00binary"), "not a text file"),
+    (lambda p: p.write_text('controllers = [["oracle"]]\nsurfaces = ["dry"]\nspeeds = [1.0]\n'
+                            'seeds = [0]\n'), "unknown controller"),
+    (lambda p: p.write_text('controllers = ["oracle"]\nsurfaces = ["dry"]\nspeeds = [1.0]\n'
+                            'seeds = [0]\nt_max = inf\n'), "finite"),
+])
+def test_campaign_file_mistakes_one_line(tmp_path, capsys, make, needle):
+    path = tmp_path / "c.toml"
+    make(path)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err
+
+
+def test_a_first_run_says_it_compiles(tmp_path):
+    import os
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "empty-cache"))
+    proc = subprocess.run([sys.executable, "-m", "dcee_abs.cli", "run", "--surface", "ice"],
+                          capture_output=True, text=True, env=env)
+    assert proc.returncode == 2 and "compiling the numerical kernels" in proc.stderr
+    from dcee_abs.numerics import kernels_cached
+    assert kernels_cached()                  # this checkout has run kernels before
+
+
+def test_a_road_that_returns_something_else_is_named():
+    from dcee_abs import InputError, make_controller, simulate
+
+    class Odd:
+        name = "odd"
+
+        def surfaces_at(self, t, x_front, x_rear):
+            return "dry"
+
+    with pytest.raises(InputError, match="surfaces_at returned 'dry'"):
+        simulate(make_controller("oracle"), Odd(), 5.0)

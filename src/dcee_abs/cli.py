@@ -25,6 +25,8 @@ DCEE_PARTICLES = inspect.signature(DCEEController).parameters["particles"].defau
 #: Retrogressive trigger unless ``--trigger`` says otherwise.
 DEFAULT_TRIGGER = "innovation"
 
+#: Files ``run --out`` writes (an older run's are removed first).
+RUN_OUTPUTS = ("run.png", "estimates.png", "timeseries.csv", "timeseries.parquet", "summary.json")
 #: Keys ``run --json`` always carries (later features add keys, never remove these).
 RUN_JSON_KEYS = ("controller", "surface", "v0_mps", "v_stop_mps", "seed", "stop_time_s",
                  "stop_distance_m", "mean_decel_mps2", "wheel_lock_s", "wheel_lock_longest_s",
@@ -198,6 +200,9 @@ def _cmd_run(args) -> int:
     road = _road_from_args(args)
     observer = _observer_from_args(args)
     out = prepare_out_dir(args.out) if args.out else None
+    if out is not None:                   # an older run's files would sit beside the new ones
+        for name in RUN_OUTPUTS:
+            (out / name).unlink(missing_ok=True)
     if args.format == "parquet" and out is not None:
         try:
             import pandas  # noqa: F401
@@ -420,10 +425,19 @@ def _summary_table(s) -> str:
     return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
 
 
+def _say_if_compiling(command: str) -> None:
+    """A first run compiles the numerical kernels: say so rather than sit silent."""
+    from .numerics import kernels_cached
+    if command in ("run", "reproduce", "sweep", "tyre") and not kernels_cached():
+        print("dcee-abs: compiling the numerical kernels, once after installing (about "
+              "35 s on 2 cores; later runs load them at once) ...", file=sys.stderr, flush=True)
+
+
 def main(argv=None) -> int:
     """Entry point of ``dcee-abs``; returns the exit status."""
     try:
         args = _build_parser().parse_args(argv)
+        _say_if_compiling(args.command)
         if args.command == "run":
             return _cmd_run(args)
         if args.command == "reproduce":

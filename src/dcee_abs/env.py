@@ -91,6 +91,16 @@ def seed_sequence(seed) -> np.random.SeedSequence:
     return np.random.SeedSequence(int(seed))
 
 
+def _checked_surfaces(road, t, x_front, x_rear):
+    """``road.surfaces_at(...)``, or an error naming the road if it is not two surfaces."""
+    pair = road.surfaces_at(t, x_front, x_rear)
+    if not (isinstance(pair, tuple) and len(pair) == 2
+            and all(hasattr(x, "tyre_row") for x in pair)):
+        raise InputError(f"road {getattr(road, 'name', road)!r}: surfaces_at returned "
+                         f"{pair!r}, not the (front, rear) surfaces")
+    return pair
+
+
 class BrakingEnv:
     """One straight-line stop of the 7-DOF car, stepped one control period at a time.
 
@@ -160,6 +170,7 @@ class BrakingEnv:
         if not v0 > self.v_stop:
             raise InputError(f"initial speed {v0!r} m/s must be above the stop speed "
                              f"{self.v_stop!r} m/s")
+        _checked_surfaces(road, 0.0, 0.0, -self.vehicle.L)
         self.road = road
         self.v0 = float(v0)
         self.bound: BrakingBound = stopping_bound(road, self.v0, self.v_stop, self.vehicle)
@@ -256,8 +267,9 @@ class BrakingEnv:
     def _sample(self) -> None:
         """Outputs, front surface and measurement of the current state."""
         s = self.state
+        pair = _checked_surfaces(self.road, self.t, *self.plant.road_positions(s))
         self.outputs: PlantOutputs = self.plant.evaluate(self.t, s, self.u_prev)
-        self.front_surface = self.road.surfaces_at(self.t, *self.plant.road_positions(s))[0]
+        self.front_surface = pair[0]
         self.measurement = self.sensors.measure(s, self.streams.sensors)
 
     def _reward(self) -> float:

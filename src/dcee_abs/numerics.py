@@ -75,6 +75,17 @@ def refresh_kernel_cache(package_dir: str | os.PathLike) -> bool:
 refresh_kernel_cache(Path(__file__).parent)
 
 
+def kernels_cached(package_dir: str | os.PathLike | None = None) -> bool:
+    """Whether compiled kernels are cached (so a run will not start by compiling).
+
+    Looks where numba caches: ``NUMBA_CACHE_DIR`` when set, else the package's
+    ``__pycache__`` folders.
+    """
+    where = os.environ.get("NUMBA_CACHE_DIR")
+    root = Path(where) if where else Path(package_dir or Path(__file__).parent)
+    return next(root.rglob("*.nbi"), None) is not None
+
+
 def as_floats(*args) -> list[np.ndarray]:
     """Arguments as float arrays: a compiled ufunc then needs one signature only."""
     return [np.asarray(a, dtype=float) for a in args]

@@ -120,9 +120,16 @@ def load_campaign(path) -> Campaign:
     """
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise InputError(f"campaign file {str(path)!r} does not exist") from None
+    except IsADirectoryError:
+        raise InputError(f"campaign file {str(path)!r} is a directory") from None
+    except UnicodeDecodeError:
+        raise InputError(f"campaign file {str(path)!r} is not a text file") from None
+    except OSError as exc:
+        raise InputError(f"campaign file {str(path)!r} cannot be read: "
+                         f"{exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"campaign file {str(path)!r} is not valid TOML: {exc}") from None
     for key in data:
@@ -134,7 +141,7 @@ def load_campaign(path) -> Campaign:
         if not isinstance(data[key], list) or not data[key]:
             _fail(key, data[key], "must be a non-empty list")
     for c in data["controllers"]:
-        if c not in CONTROLLERS:
+        if not isinstance(c, str) or c not in CONTROLLERS:
             _fail("controllers", c, f"unknown controller (known: {', '.join(sorted(CONTROLLERS))})")
     surfaces = []
     for s in data["surfaces"]:
@@ -158,8 +165,8 @@ def load_campaign(path) -> Campaign:
             _fail("seeds", s, "seeds must be integers >= 0")
     t_max = data.get("t_max")
     if t_max is not None and (isinstance(t_max, bool) or not isinstance(t_max, (int, float))
-                              or not t_max > 0):
-        _fail("t_max", t_max, "must be a number > 0 [s]")
+                              or not (t_max > 0 and math.isfinite(t_max))):
+        _fail("t_max", t_max, "must be a finite number > 0 [s]")
     timeseries = data.get("timeseries", False)
     if not isinstance(timeseries, bool):
         _fail("timeseries", timeseries, "must be true or false")
@@ -435,8 +442,12 @@ def sweep_report(out) -> list[Path]:
         lines += ["Failed runs:", ""] + [f"- `{k}`: {e}" for k, e in
                                            zip(df["cell"][error != ""], error[error != ""])] + [""]
     report = out / "summary.md"
-    with atomic_path(report) as tmp:
-        tmp.write_text("\n".join(lines))
+    try:
+        with atomic_path(report) as tmp:
+            tmp.write_text("\n".join(lines))
+    except OSError as exc:
+        raise InputError(f"cannot write the report into {str(out)!r}: "
+                         f"{exc.strerror or exc}") from None
     surfaces = list(dict.fromkeys(df["cell_surface"]))
     controllers = list(dict.fromkeys(df["cell_controller"]))
     fig, axes = plt.subplots(1, len(surfaces), figsize=(4 * len(surfaces), 4),
