@@ -252,3 +252,22 @@ def test_report_on_an_empty_or_damaged_sweep_is_one_line(tmp_path, capsys):
     capsys.readouterr()
     assert main(["sweep-report", str(out)]) == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_ctrl_c_drops_the_run_in_flight_at_once(tmp_path):
+    """The interrupt reaches only the command (not its workers): it must not wait for a
+    long cell to finish."""
+    campaign = tmp_path / "ice.toml"
+    campaign.write_text('controllers = ["dcee"]\nsurfaces = ["12,1.5,0.1,0.5"]\n'
+                        'speeds = [20.0]\nseeds = [0, 1]\n')
+    proc = subprocess.Popen([sys.executable, "-m", "dcee_abs.cli", "sweep", str(campaign),
+                             "--out", str(tmp_path / "o"), "--workers", "1"],
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    time.sleep(4.0)                           # the first cell (about 8 s of work) is running
+    assert proc.poll() is None
+    t0 = time.time()
+    os.kill(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    assert time.time() - t0 < 3.0, "waited for the run in flight"
+    assert proc.returncode == 130 and "Traceback" not in err

@@ -343,7 +343,12 @@ def _run_local(todo, out, workers, progress):
                     _save(out, pending.pop(f), f.result())
                     progress.tick()
         except BaseException:
+            # Ctrl-C (or a failure): the runs in flight are dropped at once, not waited
+            # for; the workers are stopped so that leaving the pool does not hang.
+            workers = list((getattr(pool, "_processes", None) or {}).values())
             pool.shutdown(wait=False, cancel_futures=True)
+            for proc in workers:
+                proc.terminate()
             raise
 
 
