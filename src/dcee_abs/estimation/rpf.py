@@ -24,6 +24,7 @@ from functools import cached_property
 import numpy as np
 
 from ..vehicle.params import VehicleParams
+from .health import LostMonitor
 from .likelihood import GaussianLikelihood
 from .mcmc import MetropolisHastingsMove
 from .model import DoubleCornerModel
@@ -132,17 +133,20 @@ class RegularizedParticleFilter:
         Retrogressive-resampling trigger: ``"innovation"`` (default, chosen by the
         study in ``docs/estimator.md``), ``"peak-force"`` (the paper's Alg. 2
         test), a trigger object, or None to switch retrogressive resampling off.
+    health : LostMonitor, optional
+        Says when the filter is lost (:class:`~dcee_abs.estimation.health.LostMonitor`;
+        diagnostics ``best_sigma`` and ``lost``).  It only watches.
     """
 
     name = "rpf"
     diagnostic_fields = ("n_eff", "K_o", "resampled", "acceptance", "P", "reset", "resets",
-                         "missing")
+                         "missing", "best_sigma", "lost")
 
     def __init__(self, vehicle: VehicleParams | None = None, n: int = 1000, *, dt: float = 1e-3,
                  model: DoubleCornerModel | None = None, prior: UniformPrior | None = None,
                  likelihood: GaussianLikelihood | None = None, resampler=None, threshold=None,
                  regulariser=None, move=None, trigger=DEFAULT_TRIGGER,
-                 support: str = "prior") -> None:
+                 support: str = "prior", health: LostMonitor | None = None) -> None:
         check_particle_count(n)
         vehicle = vehicle or VehicleParams()
         self.n = int(n)
@@ -163,6 +167,7 @@ class RegularizedParticleFilter:
                                  f"{', '.join(TRIGGERS)} or None")
             trigger = TRIGGERS[trigger]()
         self.trigger = trigger
+        self.health = health or LostMonitor()
         self.particles: ParticleSet | None = None
         self._post: Posterior | None = None
         self._w: np.ndarray | None = None          # normalised weights of the last update
@@ -176,7 +181,9 @@ class RegularizedParticleFilter:
     def diagnostics(self) -> dict[str, float]:
         """Last step's record: ``n_eff`` (after the update, before any resampling), ``K_o``, ``resampled`` (0/1), ``acceptance``
         (MH acceptance rate, NaN-free: 0 when no move), ``P`` [N^2], ``reset`` (0/1),
-        cumulative ``resets`` and ``missing`` measurements."""
+        cumulative ``resets`` and ``missing`` measurements, ``best_sigma`` (the best
+        particle's distance from the measurement in standard deviations) and
+        ``lost`` (0/1; :class:`~dcee_abs.estimation.health.LostMonitor`)."""
         return self._diag
 
     # ------------------------------------------------------------------ run
@@ -186,6 +193,7 @@ class RegularizedParticleFilter:
         self._resets = 0
         self._reset_requested = False
         self._missing = 0
+        self.health.reset()
         if self.trigger is not None:
             self.trigger.reset()
         y0 = np.asarray(y0, dtype=float)
@@ -245,6 +253,7 @@ class RegularizedParticleFilter:
         w = np.empty(self.n)
         if usable.any():
             loglik = self.likelihood.log_likelihood(ps.values[:, :3], y)
+            self.health.update(float(loglik.max()), int(usable.sum()))
             n_eff = kernels.reweight(ps.log_weights, loglik, w)
             K_o = self.threshold.gain(self._mean_D(w))          # eq. (19)
             if n_eff <= K_o * self.n:
@@ -261,7 +270,8 @@ class RegularizedParticleFilter:
         self._diag = {"n_eff": n_eff, "K_o": K_o, "resampled": float(resampled),
                       "acceptance": acceptance, "P": 0.0 if P is None or P != P else P,
                       "reset": float(reset), "resets": float(self._resets),
-                      "missing": float(self._missing)}
+                      "missing": float(self._missing),
+                      "best_sigma": self.health.best_sigma, "lost": float(self.health.lost)}
         return post
 
     def _mean_D(self, w: np.ndarray) -> float:
