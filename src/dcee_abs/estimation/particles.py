@@ -95,23 +95,18 @@ def effective_sample_size(weights: np.ndarray) -> float:
     return float(kernels.effective_sample_size_of(np.ascontiguousarray(weights, dtype=float)))
 
 
-def weighted_mean(values: np.ndarray, weights: np.ndarray, columns: slice | None = None
-                  ) -> np.ndarray:
+def weighted_mean(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """``sum_i W_i chi_i`` of normalised weights, eq. (17), per column ``(d,)``.
 
     Compiled, so that the filter's step never calls into BLAS (whose thread pool
     wakes up for a matrix-vector product of this size, at a cost of several
     microseconds, and fights for the cores when runs go in parallel).
-    ``columns``: only these (a slice with step 1), e.g. ``slice(5, 6)`` for D.
     """
     values = np.ascontiguousarray(values, dtype=float)
     if values.ndim == 1:
         values = values[:, None]
-    first, stop, step = (columns or slice(None)).indices(values.shape[1])
-    if step != 1:
-        raise ValueError(f"columns {columns!r} must be a slice with step 1")
-    out = np.zeros(max(stop - first, 0))
-    kernels.weighted_mean_into(values, np.ascontiguousarray(weights, dtype=float), out, first)
+    out = np.zeros(values.shape[1])
+    kernels.weighted_mean_into(values, np.ascontiguousarray(weights, dtype=float), out, 0)
     return out
 
 

@@ -42,12 +42,13 @@ def roads(n_world: int, n_ice: int) -> list[tuple[str, str, float]]:
     return out
 
 
-def _controller(name: str):
-    """A controller by name; ``dcee+guard`` is DCEE with its lock guard on."""
-    if name == "dcee+guard":
-        from ..control.dcee import DCEEController
-        return DCEEController(guard=True)
-    return make_controller(name)
+#: Controllers of the study by label: a registered name and its settings.
+VARIANTS = {"dcee+guard": ("dcee", {"guard": True})}
+
+
+def _controller(label: str):
+    name, settings = VARIANTS.get(label, (label, {}))
+    return make_controller(name, **settings)
 
 
 def _one(job):

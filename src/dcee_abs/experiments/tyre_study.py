@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 from .. import make_controller, simulate
+from ..estimation import UniformPrior
 from ..road import parse_road
 from .common import run_parallel, table, write_lines
 
@@ -30,16 +31,14 @@ SCALES = (1.0, 0.6, 0.25)
 
 #: The wider prior of ``--part prior``: the paper's but B up to 60.
 WIDE_B = (4.0, 60.0)
+#: Controllers of the study by label: a registered name and its settings.
+VARIANTS = {"dcee, B <= 60": ("dcee", {"prior": UniformPrior(B=WIDE_B)})}
 
 
 def _one(job):
     controller, road, seed = job
-    if controller == "dcee, B <= 60":
-        from ..control.dcee import DCEEController
-        from ..estimation import UniformPrior
-        ctrl = DCEEController(prior=UniformPrior(B=WIDE_B))
-    else:
-        ctrl = make_controller(controller)
+    name, settings = VARIANTS.get(controller, (controller, {}))
+    ctrl = make_controller(name, **settings)
     road_obj = parse_road(road)
     r = simulate(ctrl, road_obj, 20.0, seed=seed)
     m = r.metrics

@@ -146,24 +146,32 @@ class UniformRoad(ChangingRoad):
         return f"UniformRoad({self.surface!r})"
 
 
-class TimeSwitchRoad(ChangingRoad):
+class _OneChange(ChangingRoad):
+    """Two surfaces and one change: ``before``, ``after`` and where it is (``at``)."""
+
+    unit_of_change = "s"
+
+    def __init__(self, before: Surface, after: Surface, at: float):
+        super().__init__((before, after), (at,), self.unit_of_change)
+
+    before = property(lambda self: self.surfaces[0])
+    after = property(lambda self: self.surfaces[1])
+
+    def __repr__(self):
+        return f"{type(self).__name__}({self.before!r}, {self.after!r}, {self.changes[0]!r})"
+
+
+class TimeSwitchRoad(_OneChange):
     """Surface ``before`` until time ``t_switch`` [s], then ``after``, under both axles.
 
     This is the paper's changing road (dry to wet at 0.5 s).
     """
 
-    def __init__(self, before: Surface, after: Surface, t_switch: float):
-        super().__init__((before, after), (t_switch,), "s")
-
-    before = property(lambda self: self.surfaces[0])
-    after = property(lambda self: self.surfaces[1])
+    unit_of_change = "s"
     t_switch = property(lambda self: self.changes[0])
 
-    def __repr__(self):
-        return f"TimeSwitchRoad({self.before!r}, {self.after!r}, {self.t_switch!r})"
 
-
-class DistanceSwitchRoad(ChangingRoad):
+class DistanceSwitchRoad(_OneChange):
     """Surface ``before`` up to road position ``x_switch`` [m], ``after`` beyond it.
 
     ``x_switch`` is measured from the front axle's starting point: the front axle
@@ -171,15 +179,8 @@ class DistanceSwitchRoad(ChangingRoad):
     wheelbase later.
     """
 
-    def __init__(self, before: Surface, after: Surface, x_switch: float):
-        super().__init__((before, after), (x_switch,), "m")
-
-    before = property(lambda self: self.surfaces[0])
-    after = property(lambda self: self.surfaces[1])
+    unit_of_change = "m"
     x_switch = property(lambda self: self.changes[0])
-
-    def __repr__(self):
-        return f"DistanceSwitchRoad({self.before!r}, {self.after!r}, {self.x_switch!r})"
 
 
 def as_road(road) -> Road:
