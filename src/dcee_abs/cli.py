@@ -8,6 +8,7 @@ gets one line on stderr naming the bad value and exit status 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import inspect
 import json
 import math
@@ -425,34 +426,44 @@ def _summary_table(s) -> str:
     return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
 
 
-def _say_if_compiling(command: str) -> None:
-    """A first run compiles the numerical kernels: say so rather than sit silent."""
-    from .numerics import kernels_cached
+def _say_if_compiling(command: str):
+    """A first run compiles the numerical kernels: say so, and how it goes, rather
+    than sit silent.  Returns a context manager that reports the compilation
+    (for the commands that compile in this process) or does nothing."""
+    from .numerics import CompileProgress, kernels_cached
     if command in ("run", "reproduce", "sweep", "tyre") and not kernels_cached():
         print("dcee-abs: compiling the numerical kernels, once after installing (about "
-              "35 s on 2 cores; later runs load them at once) ...", file=sys.stderr, flush=True)
+              "15 s on 2 cores; later runs load them at once) ...", file=sys.stderr, flush=True)
+        if command in ("run", "tyre"):       # the others compile in their worker processes
+            return CompileProgress(sys.stderr)
+    return contextlib.nullcontext()
+
+
+def _dispatch(args, argv) -> int:
+    if args.command == "run":
+        return _cmd_run(args)
+    if args.command == "reproduce":
+        return _cmd_reproduce(args)
+    if args.command == "sweep":
+        return _cmd_sweep(args)
+    if args.command == "bench":
+        return _cmd_bench(args, argv)
+    if args.command == "tyre":
+        return _cmd_tyre(args)
+    if args.command == "sweep-report":
+        from .experiments.sweep import sweep_report
+        written = sweep_report(args.dir)
+        print("wrote " + ", ".join(str(p) for p in written))
+        return 0
+    return 1
 
 
 def main(argv=None) -> int:
     """Entry point of ``dcee-abs``; returns the exit status."""
     try:
         args = _build_parser().parse_args(argv)
-        _say_if_compiling(args.command)
-        if args.command == "run":
-            return _cmd_run(args)
-        if args.command == "reproduce":
-            return _cmd_reproduce(args)
-        if args.command == "sweep":
-            return _cmd_sweep(args)
-        if args.command == "bench":
-            return _cmd_bench(args, argv)
-        if args.command == "tyre":
-            return _cmd_tyre(args)
-        if args.command == "sweep-report":
-            from .experiments.sweep import sweep_report
-            written = sweep_report(args.dir)
-            print("wrote " + ", ".join(str(p) for p in written))
-            return 0
+        with _say_if_compiling(args.command):
+            return _dispatch(args, argv)
     except InputError as exc:
         print(f"dcee-abs: error: {exc}", file=sys.stderr)
         return 2

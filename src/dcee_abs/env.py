@@ -56,6 +56,29 @@ DT = 1e-3
 LOCK_PENALTY = 1.0
 #: Longest run [control periods]: 2000 s at 1 ms, about 1 GB of recorded series.
 MAX_STEPS = 2_000_000
+#: Highest initial speed [m/s]: 720 km/h, beyond any road car (and the bound's
+#: arithmetic stays finite).
+MAX_SPEED = 200.0
+
+
+def torque_value(torque) -> float:
+    """``torque`` as a float [N m], if it is one finite real number.
+
+    A Python or numpy real scalar, or a 0-d array of one; not a bool, a string,
+    a complex number, ``None`` or an array of several values.  Raises
+    ``ValueError`` naming the value otherwise (the one check of the
+    environment's ``step`` and of :func:`~dcee_abs.simulation.simulate`).
+    """
+    if (isinstance(torque, (bool, np.bool_, str, bytes)) or np.ndim(torque) != 0
+            or np.iscomplexobj(torque)):
+        raise ValueError(f"brake torque {torque!r} is not a finite real number [N m]")
+    try:
+        u = float(torque)
+    except (TypeError, ValueError):
+        raise ValueError(f"brake torque {torque!r} is not a finite real number [N m]") from None
+    if not math.isfinite(u):
+        raise ValueError(f"brake torque {torque!r} is not a finite real number [N m]")
+    return u
 
 
 @dataclass(frozen=True)
@@ -167,6 +190,9 @@ class BrakingEnv:
     def _configure(self, road, v0) -> None:
         if not (isinstance(v0, (int, float)) and math.isfinite(v0) and v0 > 0):
             raise InputError(f"initial speed {v0!r} m/s must be a finite number > 0")
+        if v0 > MAX_SPEED:
+            raise InputError(f"initial speed {v0!r} m/s is above {MAX_SPEED:g} m/s "
+                             f"({MAX_SPEED * 3.6:g} km/h), beyond any road car")
         if not v0 > self.v_stop:
             raise InputError(f"initial speed {v0!r} m/s must be above the stop speed "
                              f"{self.v_stop!r} m/s")
@@ -240,10 +266,7 @@ class BrakingEnv:
         info : dict
             ``t`` [s], ``k``, and at the stop ``stop_time_s`` [s], ``stop_distance_m`` [m].
         """
-        u = float(torque)
-        if not math.isfinite(u):
-            raise ValueError(f"brake torque {torque!r} N m is not a finite number")
-        u = min(max(u, 0.0), self.u_max)
+        u = min(max(torque_value(torque), 0.0), self.u_max)
         s, t, dt = self.state, self.t, self.dt
         s_next = self.plant.step(t, s, u, dt)
         if not np.all(np.isfinite(s_next)):

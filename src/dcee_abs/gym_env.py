@@ -35,12 +35,12 @@ except ImportError:  # pragma: no cover - depends on the environment
     raise ImportError("the Gymnasium environment needs gymnasium: "
                       "pip install 'dcee-abs[gym]'") from None
 
-from .env import DT, V_STOP, BrakingEnv
+from .env import DT, MAX_SPEED, V_STOP, BrakingEnv
 
 #: The registered id.
 ENV_ID = "dcee_abs/Braking-v0"
 #: Largest speed magnitude of the observation space [m/s].
-SPEED_LIMIT = 200.0
+SPEED_LIMIT = MAX_SPEED
 
 
 class BrakingGymEnv(gymnasium.Env):

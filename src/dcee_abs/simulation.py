@@ -23,7 +23,6 @@ and the controller, in that order, so one seed reproduces a run bit for bit.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -31,7 +30,7 @@ from typing import Callable
 import numpy as np
 
 from .control.base import ControlContext, Controller, Measurement
-from .env import DT, V_STOP, BrakingEnv
+from .env import DT, V_STOP, BrakingEnv, torque_value
 from .errors import InputError
 from .metrics import BrakingBound, RunMetrics, compute_metrics, estimator_metrics
 from .recording import SIGNAL_UNITS, Recorder
@@ -197,15 +196,12 @@ def _name(controller) -> str:
 
 def _checked_torque(u, controller, t: float, u_max: float) -> float:
     """The controller's torque as a float in ``[0, u_max]``; an error naming the
-    controller for anything that is not a finite real number."""
+    controller for anything that is not one finite real number."""
     try:
-        value = float(u)
-    except (TypeError, ValueError):
+        value = torque_value(u)
+    except ValueError:
         raise RuntimeError(f"controller {_name(controller)!r} returned torque {u!r} at "
-                           f"t={t:.3f} s: not a real number") from None
-    if not math.isfinite(value):
-        raise RuntimeError(f"controller {_name(controller)!r} returned torque {u!r} at "
-                           f"t={t:.3f} s")
+                           f"t={t:.3f} s: not one finite real number [N m]") from None
     return min(max(value, 0.0), u_max)
 
 

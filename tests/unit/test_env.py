@@ -102,14 +102,51 @@ def test_bad_seed_is_named(seed):
         BrakingEnv("dry", 5.0).reset(seed=seed)
 
 
-def test_non_finite_torque_is_refused():
+@pytest.mark.parametrize("v0", [200.01, 1e6, 1.3407807929942597e+154])
+def test_a_speed_beyond_any_car_is_refused(v0):
+    with pytest.raises(InputError, match="above 200 m/s"):
+        BrakingEnv("dry", v0)
+
+
+@pytest.mark.parametrize("torque", [math.nan, math.inf, None, 1 + 0j, np.array([1.0, 2.0]),
+                                    np.array([300.0]), "300", True])
+def test_a_torque_that_is_not_one_real_number_is_refused(torque):
     env = BrakingEnv("dry", 5.0)
     env.reset(seed=0)
-    with pytest.raises(ValueError, match="torque"):
-        env.step(math.nan)
+    with pytest.raises(ValueError, match="torque .* not a finite real number"):
+        env.step(torque)
 
 
-@pytest.mark.parametrize("road,v0", [("dry", 1e6), ("5,1e-9,1,-1", 20.0), ("5,1.4,1e-300,-1", 20.0)])
+@pytest.mark.parametrize("torque", [300, 300.0, np.float32(300.0), np.array(300.0), np.int64(300)])
+def test_real_scalars_are_torques(torque):
+    env = BrakingEnv("dry", 5.0)
+    env.reset(seed=0)
+    env.step(torque)
+    assert env.k == 1
+
+
+@pytest.mark.parametrize("torque", [None, 1 + 0j, np.array([1.0, 2.0]), np.array([300.0]),
+                                    "300", math.nan])
+def test_a_controller_that_returns_a_non_number_is_named(torque):
+    from dcee_abs import simulate
+
+    class Odd:
+        name = "my-controller"
+
+        def reset(self, context):
+            pass
+
+        def step(self, meas):
+            return torque
+
+        diagnostics = {}
+
+    with pytest.raises(RuntimeError, match="controller 'my-controller' returned torque"):
+        simulate(Odd(), "dry", 5.0)
+
+
+@pytest.mark.parametrize("road,v0", [("5,1e-9,1,-1", 20.0), ("5,1.4,1e-300,-1", 20.0),
+                                     ("0.01,1.4,0.001,-1", 200.0)])
 def test_a_run_too_long_to_record_is_refused_with_its_length(road, v0):
     with pytest.raises(InputError, match="control periods"):
         BrakingEnv(road, v0)

@@ -26,7 +26,9 @@ def test_numba_is_imported_only_by_kernel_modules():
     offenders = [str(p.relative_to(PACKAGE)) for p in PACKAGE.rglob("*.py")
                  if p.name != "_kernels.py"
                  and any(m.split(".")[0] in ("numba", "llvmlite") for m in _imports(p))
-                 and p.name != "bench.py"]           # bench reports the CPU (llvmlite)
+                 # bench reports the CPU (llvmlite); numerics listens to numba's
+                 # compile events to show a first run's progress
+                 and p.name not in ("bench.py", "numerics.py")]
     assert offenders == []
 
 

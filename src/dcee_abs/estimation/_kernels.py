@@ -133,8 +133,8 @@ def _sweep(U, wf, wr, B, C, D, E, u, hs, active, R, inv_Iw, inv_m, c):
     The loop runs over the two halves side by side: one sub-step is a long chain
     of dependent operations, and two independent chains per iteration keep the
     vector units busier (about 10 % faster here; used only for the further
-    sub-steps at low speed, because each copy of the loop adds about 10 s to the
-    first compilation).
+    sub-steps at low speed, because each copy of the loop adds to the first
+    compilation).
     """
     half = active // 2
     for j in range(half):

@@ -12,7 +12,7 @@ import math
 from numba import njit, vectorize
 
 from .._kernels import atan, sincos
-from ..numerics import INLINE, STRICT as KERNEL_STRICT, UFUNC
+from ..numerics import INLINE, MATHS, STRICT as KERNEL_STRICT, UFUNC
 
 
 @njit(**INLINE)
@@ -32,7 +32,7 @@ def slip_per_spin(U: float, R: float, u_floor: float) -> float:
     return R * (1.0 / max(U, u_floor))
 
 
-@njit(**INLINE)
+@njit(**MATHS)
 def magic_formula_and_slope(kappa: float, B: float, C: float, D: float,
                             E: float) -> tuple[float, float]:
     """``(mu, d mu / d kappa)`` of eq. (8) for scalars.
