@@ -26,3 +26,22 @@ def test_dcee_s_filter_knows_when_it_is_lost(road, lost):
     r = simulate(DCEEController(particles=500), road, 8.0, seed=0, t_max=4.0)
     assert bool(np.any(r["est_diag_lost"] == 1.0)) is lost
     assert np.all(np.isfinite(r["est_diag_best_sigma"]))
+
+
+@pytest.mark.parametrize("road,widens", [("dry", False), ("wet", False), ("12,1.5,0.1,0.5", True)])
+def test_a_lost_filter_looks_again_in_the_wide_prior(road, widens):
+    r = simulate(DCEEController(particles=500, wide_prior=True), road, 8.0, seed=0, t_max=4.0)
+    widened = r["est_diag_widened"]
+    assert bool(widened[-1] == 1.0) is widens
+    assert np.all(np.diff(widened) >= 0)                 # once widened, for the rest of the run
+    if widens:                                           # and then it finds the ice (D = 0.1)
+        k = int(np.argmax(widened == 1.0))
+        assert r["est_D"][-1] == pytest.approx(0.1, rel=0.25)
+        after = r["est_D"][k + 200:]                     # (a retrogressive reset draws the
+        assert np.mean(after < 0.2) > 0.9                # whole box again for a moment)
+
+
+def test_without_a_wide_prior_the_monitor_only_watches():
+    a = simulate(DCEEController(particles=300), "12,1.5,0.1,0.5", 8.0, seed=1, t_max=1.0)
+    assert np.all(a["est_diag_widened"] == 0.0)
+    assert np.all(a["est_D"] >= 0.2 - 1e-12)

@@ -34,6 +34,7 @@ from ..estimation import (DoubleCornerModel, GaussianKernelRegulariser, Regulari
                           StratifiedResampler, UniformPrior)
 from ..estimation.model import check_substep_settings
 from ..estimation.particles import COL
+from ..estimation.prior import WORLD_PRIOR
 from ..estimation.rpf import check_particle_count
 from ..paper import DCEE_M, DCEE_SIGMA_F
 from ..road._kernels import slip
@@ -99,6 +100,11 @@ class DCEEController:
     prior : UniformPrior, optional
         The inner filter's prior (default: the paper's, Section V; see
         :class:`~dcee_abs.estimation.UniformPrior`).
+    wide_prior : UniformPrior, True or None
+        The filter's prior for when it finds itself lost (see
+        :class:`~dcee_abs.estimation.RegularizedParticleFilter`; True:
+        :data:`~dcee_abs.estimation.prior.WORLD_PRIOR`).  None: the filter
+        only watches.
     guard : LockGuard, True or None
         The safety layer between DCEE's choice and the brake
         (:class:`~dcee_abs.control.safety.LockGuard`; True: its defaults).  Off by
@@ -117,6 +123,7 @@ class DCEEController:
                  gap_reset: tuple[float, float] | None = DEFAULT_GAP_RESET,
                  relative_roughening=DEFAULT_RELATIVE_ROUGHENING, step_ratio: float = 2.0,
                  step_ratio_below: float = 1.0, prior: UniformPrior | None = None,
+                 wide_prior: UniformPrior | bool | None = None,
                  guard: LockGuard | bool | None = None) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
@@ -146,6 +153,11 @@ class DCEEController:
         if prior is not None and not isinstance(prior, UniformPrior):
             raise ValueError(f"prior {prior!r} must be a UniformPrior")
         self.prior = prior
+        if wide_prior is True:
+            wide_prior = WORLD_PRIOR
+        if wide_prior not in (None, False) and not isinstance(wide_prior, UniformPrior):
+            raise ValueError(f"wide_prior {wide_prior!r} must be a UniformPrior, True or None")
+        self.wide_prior = wide_prior or None
         if guard is True:
             guard = LockGuard()
         if guard is not None and guard is not False and not isinstance(guard, LockGuard):
@@ -163,6 +175,7 @@ class DCEEController:
                 f"{self.trigger if self.retrogressive else 'off'}, gap_reset={self.gap_reset}, "
                 f"step_ratio={self.step_ratio:g} below {self.step_ratio_below:g} m/s"
                 + ("" if self.prior is None else f", prior {self.prior}")
+                + ("" if self.wide_prior is None else f", when lost {self.wide_prior}")
                 + (", guard off" if self.guard is None else f", guard {self.guard.slip_release:g}"))
 
     @property
@@ -192,6 +205,7 @@ class DCEEController:
             model=DoubleCornerModel(context.vehicle, dt=context.dt, step_ratio=self.step_ratio,
                                     step_ratio_below=self.step_ratio_below),
             trigger=self.trigger if self.retrogressive else None, prior=self.prior,
+            wide_prior=self.wide_prior,
             regulariser=GaussianKernelRegulariser(floor=self.roughening,
                                                   relative_floor=self.relative_roughening)
             if self.roughening or self.relative_roughening else None)

@@ -66,6 +66,13 @@ class UniformPrior:
         return out
 
 
+#: A box around SPEC 11's world (B 4-30, C 1.0-2.0, D 0.05-1.4, E -15-1), with
+#: the paper's upper ends of D and E: the filter's second prior when it finds
+#: itself lost (:class:`~dcee_abs.estimation.RegularizedParticleFilter`'s
+#: ``wide_prior``).
+WORLD_PRIOR = UniformPrior(B=(4.0, 30.0), C=(1.0, 2.0), D=(0.05, 1.6), E=(-15.0, 2.0))
+
+
 def physical(values: np.ndarray) -> np.ndarray:
     """Mask of particles whose parameters are physical: ``B > 0, 0 < C <= 2, D > 0``."""
     out = np.empty(len(values), dtype=np.bool_)

@@ -135,18 +135,28 @@ class RegularizedParticleFilter:
         test), a trigger object, or None to switch retrogressive resampling off.
     health : LostMonitor, optional
         Says when the filter is lost (:class:`~dcee_abs.estimation.health.LostMonitor`;
-        diagnostics ``best_sigma`` and ``lost``).  It only watches.
+        diagnostics ``best_sigma`` and ``lost``).
+    wide_prior : UniformPrior, optional
+        What to do when lost: with a wider prior given, the first time the
+        monitor declares the filter lost, the parameter particles are drawn
+        again from it (as a retrogressive reset, states kept) and it becomes the
+        prior for the rest of the run (its box the support of the moves, and
+        the source of later retrogressive draws).  The tyre is then outside the
+        first prior, and the filter looks for it where the world is
+        (:data:`~dcee_abs.estimation.prior.WORLD_PRIOR`).  None (default): the
+        monitor only watches.  Diagnostic ``widened`` (0/1).
     """
 
     name = "rpf"
     diagnostic_fields = ("n_eff", "K_o", "resampled", "acceptance", "P", "reset", "resets",
-                         "missing", "best_sigma", "lost")
+                         "missing", "best_sigma", "lost", "widened")
 
     def __init__(self, vehicle: VehicleParams | None = None, n: int = 1000, *, dt: float = 1e-3,
                  model: DoubleCornerModel | None = None, prior: UniformPrior | None = None,
                  likelihood: GaussianLikelihood | None = None, resampler=None, threshold=None,
                  regulariser=None, move=None, trigger=DEFAULT_TRIGGER,
-                 support: str = "prior", health: LostMonitor | None = None) -> None:
+                 support: str = "prior", health: LostMonitor | None = None,
+                 wide_prior: UniformPrior | None = None) -> None:
         check_particle_count(n)
         vehicle = vehicle or VehicleParams()
         self.n = int(n)
@@ -168,6 +178,10 @@ class RegularizedParticleFilter:
             trigger = TRIGGERS[trigger]()
         self.trigger = trigger
         self.health = health or LostMonitor()
+        if wide_prior is not None and not isinstance(wide_prior, UniformPrior):
+            raise ValueError(f"wide_prior {wide_prior!r} must be a UniformPrior")
+        self.wide_prior = wide_prior
+        self._active_prior = self.prior
         self.particles: ParticleSet | None = None
         self._post: Posterior | None = None
         self._w: np.ndarray | None = None          # normalised weights of the last update
@@ -192,6 +206,8 @@ class RegularizedParticleFilter:
         self._rng = rng
         self._resets = 0
         self._reset_requested = False
+        self._active_prior = self.prior
+        self._widen = False
         self._missing = 0
         self.health.reset()
         if self.trigger is not None:
@@ -221,12 +237,16 @@ class RegularizedParticleFilter:
             P = self.tracking_error_variance(ps.values, self._w)
         reset = self._reset_requested
         self._reset_requested = False
+        if self._widen and self._active_prior is not self.wide_prior:
+            self._active_prior = self.wide_prior       # lost: look where the world is
+            self.health.reset()
+            reset = True
         if not reset and self.trigger is not None:
             reset = self.trigger.fires(
                 P, values=ps.values, weights=self._w, y=np.asarray(y, dtype=float),
                 variance=np.asarray(self.likelihood.variance))
         if reset:
-            ps.values[:, 3:] = self.prior.sample_params(self.n, self._rng)
+            ps.values[:, 3:] = self._active_prior.sample_params(self.n, self._rng)
             ps.log_weights[:] = 0.0
             self._w = np.full(self.n, 1.0 / self.n)
             self._resets += 1
@@ -253,7 +273,8 @@ class RegularizedParticleFilter:
         w = np.empty(self.n)
         if usable.any():
             loglik = self.likelihood.log_likelihood(ps.values[:, :3], y)
-            self.health.update(float(loglik.max()), int(usable.sum()))
+            if self.health.update(float(loglik.max()), int(usable.sum())):
+                self._widen = self.wide_prior is not None
             n_eff = kernels.reweight(ps.log_weights, loglik, w)
             K_o = self.threshold.gain(self._mean_D(w))          # eq. (19)
             if n_eff <= K_o * self.n:
@@ -271,7 +292,8 @@ class RegularizedParticleFilter:
                       "acceptance": acceptance, "P": 0.0 if P is None or P != P else P,
                       "reset": float(reset), "resets": float(self._resets),
                       "missing": float(self._missing),
-                      "best_sigma": self.health.best_sigma, "lost": float(self.health.lost)}
+                      "best_sigma": self.health.best_sigma, "lost": float(self.health.lost),
+                      "widened": float(self._active_prior is not self.prior)}
         return post
 
     def _mean_D(self, w: np.ndarray) -> float:
@@ -306,7 +328,7 @@ class RegularizedParticleFilter:
 
     def _allowed(self, values: np.ndarray) -> np.ndarray:
         if self.support == "prior":
-            return self.prior.contains(values) & physical(values)
+            return self._active_prior.contains(values) & physical(values)
         return physical(values)
 
     def posterior(self) -> Posterior:

@@ -43,7 +43,9 @@ def roads(n_world: int, n_ice: int) -> list[tuple[str, str, float]]:
 
 
 #: Controllers of the study by label: a registered name and its settings.
-VARIANTS = {"dcee+guard": ("dcee", {"guard": True})}
+VARIANTS = {"dcee+guard": ("dcee", {"guard": True}),
+            "dcee+wide": ("dcee", {"wide_prior": True}),
+            "dcee+wide+guard": ("dcee", {"wide_prior": True, "guard": True})}
 
 
 def _controller(label: str):
