@@ -55,6 +55,15 @@ def test_parquet_time_series(tmp_path, capsys):
     (["--switch-at", "0.5"], "--switch-to"),
     (["--switch-to", "mud", "--switch-at", "0.5"], "'mud'"),
     (["--switch-to", "wet", "--switch-at", "1", "--switch-at-distance", "2"], "not allowed"),
+    # issue 16's list: each once went wrong (a traceback, 73 GB, a negative distance)
+    (["--speed", "1e6"], "above 200 m/s"),
+    (["--speed", "0.3"], "above the stop speed"),
+    (["--seed=-1"], "seed -1"),
+    (["--observer", "rpf", "--particles", "100000000"], "100000000"),
+    (["--controller", "dcee", "--particles", "100000000"], "100000000"),
+    (["--observer", "rpf", "--particles", "2.7"], "'2.7'"),
+    (["--surface", "5,1e-9,1,-1"], "control periods"),
+    (["--surface", "5,1.4,1e-300,-1"], "control periods"),
 ])
 def test_bad_input_one_line_exit_2(argv, needle, capsys):
     assert main(["run", *argv]) == 2

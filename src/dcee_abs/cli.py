@@ -17,6 +17,7 @@ import sys
 from . import __version__
 from .control import CONTROLLERS, DCEEController, make_controller
 from .errors import InputError
+from .estimation.rpf import check_particle_count
 from .road import DistanceSwitchRoad, TimeSwitchRoad, parse_road, parse_surface
 
 #: Particles of ``--observer rpf`` unless ``--particles`` says otherwise.
@@ -76,6 +77,16 @@ def _positive_int(name, minimum=2):
             raise argparse.ArgumentTypeError(f"{name} {text!r} must be >= {minimum}")
         return value
     return parse
+
+
+def _particle_count(text):
+    """``--particles``: the library's own check (one rule, one message)."""
+    value = _positive_int("particle count")(text)
+    try:
+        check_particle_count(value)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return value
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -147,7 +158,7 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--json", action="store_true", help="print one JSON object and nothing else")
     est = run.add_argument_group("estimator beside the controller")
     est.add_argument("--observer", choices=("rpf",), help="run the regularised particle filter")
-    est.add_argument("--particles", type=_positive_int("particle count"), default=None,
+    est.add_argument("--particles", type=_particle_count, default=None,
                      help=f"particles of the filter (default {DEFAULT_PARTICLES} for --observer "
                           f"rpf, {DCEE_PARTICLES} in DCEE)")
     est.add_argument("--no-retrogressive", action="store_true",
