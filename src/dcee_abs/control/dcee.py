@@ -234,7 +234,10 @@ class DCEEController:
         self._P = float(P[a])
         self._u = float(u[a])
         if self.guard is not None:
+            released = self.guard.diagnostics.get("guard_releases", 0.0)
             self._u = self.guard.apply(measurement, self._u)
+            if self.guard.diagnostics["guard_releases"] > released:
+                f.request_widen()           # the believed peak was not there
         self._watch_gap(measurement.t, float(F_bar[a]), float(F_star_bar[a]))
         # The diagnostics record is assembled when read, outside the control step.
         self._last = (float(u[a] - u_prev), float(F_bar[a]), float(F_star_bar[a]), self._P,

@@ -7,12 +7,24 @@ beliefs, so a wrong estimate cannot talk it out of acting:
 
 * **Release.** From the measured speeds (the baselines' filters:
   :class:`~dcee_abs.control.signals.SpeedConditioner`) it forms the front slip;
-  when it passes ``-slip_release`` above ``min_speed`` the wheel is going to
+  when it passes ``-slip_release`` above ``lock_speed`` (15 km/h) the wheel is going to
   lock on whatever surface this is, and the torque is cut by ``release_factor``
   every period until the slip is back within ``slip_recover``.  The torque at
   which the release began is then a ceiling (times ``hold_factor``) for
   ``hold_time``, so the controller cannot drive the wheel straight back.
-* **Floor.** Outside a release, and while the slip is within ``slip_recover``,
+* **The peak, as the wheel shows it.** While the torque is released the
+  wheel spins up, and the friction it shows (from its own acceleration, the
+  baselines' estimate ``mu``) rises as the slip comes back over the peak of
+  the curve, then falls on its stable side.  So the release also ends once
+  ``mu`` has risen by ``peak_rise`` and fallen back below ``recover_fraction``
+  of its largest value: on a curve whose peak lies at a slip of 0.02 (C near
+  2, friction collapsing behind it) ending a release at a fixed slip of 0.15
+  (as this guard first did) left the wheel behind the peak for good.  The
+  slip where ``mu`` was largest is remembered: for the rest of the stop the floor acts only below it, and a
+  release begins already at twice it (never later than ``slip_release``), and
+  the fallback holds at most 0.8 times it.
+* **Floor.** Outside a release, and while the slip is within ``slip_recover``
+  (or within the slip of the peak the wheel has shown, if that is less),
   the torque is at least ``floor_friction`` times the front tyre's static load
   times the radius: braking at a friction below the lowest peak of any road
   (SPEC 11: 0.05).  (Past the peak of a curve whose friction collapses, C near 2,
@@ -24,11 +36,13 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   the controller asks for more again.
 
 Its record (``guard_release``, ``guard_fallback``, ``guard_releases``) joins the
-controller's diagnostics.
+controller's diagnostics; DCEE with a ``wide_prior`` takes a release as
+evidence that its tyre lies outside the first prior and widens it.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from .base import ControlContext, Measurement
@@ -57,18 +71,30 @@ class LockGuard:
         Time below the floor after which the controller counts as stalled [s].
     fallback_slip : float
         Slip the fallback holds [-] (negative).
+    peak_rise, recover_fraction : float
+        A release also ends when the friction shown by the wheel has risen by
+        the fraction ``peak_rise`` (and by 0.02 at least, above the noise of
+        that estimate) since the release began and then fallen below
+        ``recover_fraction`` of its largest value in the release [-].
+    lock_speed : float
+        Body speed below which releases stop [m/s] (default 15 km/h, the speed
+        of SPEC 11's lock rule: below it a lock is allowed, and the measured
+        slip is mostly sensor noise: 0.2 m/s over 4 m/s).
     min_speed : float
-        Body speed below which the guard steps aside [m/s] (the slip is noise there).
+        Body speed below which the floor and the fallback step aside too [m/s].
     """
 
     slip_release: float = 0.3
-    slip_recover: float = 0.15
+    slip_recover: float = 0.05
     release_factor: float = 0.5
     hold_factor: float = 0.9
     hold_time: float = 0.3
     floor_friction: float = 0.03
     stall_time: float = 0.2
     fallback_slip: float = -0.06
+    peak_rise: float = 0.1
+    recover_fraction: float = 0.8
+    lock_speed: float = 15.0 / 3.6
     min_speed: float = 1.0
     diagnostics: dict = field(default_factory=dict, init=False)
 
@@ -95,6 +121,8 @@ class LockGuard:
         self._ceiling_until = -1.0
         self._stalled_for = 0.0
         self._releases = 0
+        self._peak_slip = self.slip_recover       # slip below which the floor may act
+        self._start_slip = self.slip_release      # slip that starts a release
         self.diagnostics = dict.fromkeys(self.fields, 0.0)
 
     def apply(self, measurement: Measurement, proposed: float) -> float:
@@ -104,24 +132,45 @@ class LockGuard:
         u = proposed
         fallback = False
         if sc.U > self.min_speed:
-            if not self._releasing and sc.kappa < -self.slip_release:
+            if self._releasing and sc.U <= self.lock_speed:
+                self._releasing = False
+            if (not self._releasing and sc.U > self.lock_speed
+                    and sc.kappa < -self._start_slip):
                 self._releasing = True
                 self._releases += 1
                 self._ceiling = self.hold_factor * measurement.u_prev
+                self._release_t = t
+                self._mu_start = self._mu_max = math.inf
             if self._releasing:
-                if sc.kappa > -self.slip_recover:
+                # The friction estimate follows the wheel's acceleration through a
+                # 10 Hz filter: the torque's drop shows in it for a few tens of ms.
+                if t - self._release_t >= 0.05:
+                    if self._mu_start == math.inf:
+                        self._mu_start = self._mu_max = sc.mu
+                        self._kappa_at_max = sc.kappa
+                    if sc.mu > self._mu_max:
+                        self._mu_max, self._kappa_at_max = sc.mu, sc.kappa
+                rise = self._mu_max - self._mu_start     # (0.02 at least: above the noise)
+                over_the_peak = (math.isfinite(rise)
+                                 and rise > max(self.peak_rise * self._mu_start, 0.02)
+                                 and sc.mu < self.recover_fraction * self._mu_max)
+                if sc.kappa > -self.slip_recover or over_the_peak:
                     self._releasing = False
                     self._ceiling_until = t + self.hold_time
+                    if over_the_peak:             # the wheel has shown where the peak is
+                        self._peak_slip = min(self._peak_slip, -self._kappa_at_max)
+                        self._start_slip = min(self.slip_release, 2.0 * self._peak_slip)
                 else:
                     u = min(u, self.release_factor * measurement.u_prev)
             if not self._releasing:
                 if t <= self._ceiling_until:
                     u = min(u, self._ceiling)
                 self._stalled_for = self._stalled_for + dt if proposed < self._floor else 0.0
-                if sc.kappa > -self.slip_recover:       # not past the peak: brake at least this
+                if sc.kappa > -self._peak_slip:         # not past the peak: brake at least this
                     if self._stalled_for >= self.stall_time:
                         fallback = True
-                        u = max(u, slip_tracking_torque(sc.kappa, self.fallback_slip, sc.U,
+                        target = max(self.fallback_slip, -0.8 * self._peak_slip)
+                        u = max(u, slip_tracking_torque(sc.kappa, target, sc.U,
                                                         -sc.decel, sc.Fx, self._ctx.vehicle))
                     u = max(u, self._floor)
         u = min(max(u, 0.0), self._ctx.u_max)

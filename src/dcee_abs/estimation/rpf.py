@@ -260,6 +260,15 @@ class RegularizedParticleFilter:
         """
         self._reset_requested = True
 
+    def request_widen(self) -> None:
+        """Take the wide prior at the next measurement, as if lost (no-op without one).
+
+        For a controller with its own evidence that the tyre is outside the
+        first prior: DCEE's lock guard had to release the wheel, so the peak it
+        believed in was not there.
+        """
+        self._widen = self.wide_prior is not None
+
     def tracking_error_variance(self, values: np.ndarray, weights: np.ndarray) -> float:
         """Weighted ``Var(F - F*)`` of the particles' front force and peak [N^2]."""
         F, F_star = self.model.braking_force_and_peak(values)

@@ -23,6 +23,7 @@ import numpy as np
 
 from .. import make_controller, simulate
 from ..road import ICE, WORLD, parse_road
+from ..estimation.prior import WORLD_PRIOR
 from .common import run_parallel, table, write_lines
 
 #: The ice surface of the changing roads (peak friction 0.1).
@@ -45,7 +46,10 @@ def roads(n_world: int, n_ice: int) -> list[tuple[str, str, float]]:
 #: Controllers of the study by label: a registered name and its settings.
 VARIANTS = {"dcee+guard": ("dcee", {"guard": True}),
             "dcee+wide": ("dcee", {"wide_prior": True}),
-            "dcee+wide+guard": ("dcee", {"wide_prior": True, "guard": True})}
+            "dcee+wide+guard": ("dcee", {"wide_prior": True, "guard": True}),
+            "dcee@world": ("dcee", {"prior": WORLD_PRIOR}),
+            "dcee@world+guard": ("dcee", {"prior": WORLD_PRIOR, "guard": True})}
+
 
 
 def _controller(label: str):
