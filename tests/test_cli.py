@@ -64,11 +64,20 @@ def test_parquet_time_series(tmp_path, capsys):
     (["--observer", "rpf", "--particles", "2.7"], "'2.7'"),
     (["--surface", "5,1e-9,1,-1"], "control periods"),
     (["--surface", "5,1.4,1e-300,-1"], "control periods"),
+    (["--actuator", "hydraulic:tau=0"], "tau=0"),
+    (["--actuator", "drum"], "'drum'"),
 ])
 def test_bad_input_one_line_exit_2(argv, needle, capsys):
     assert main(["run", *argv]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("dcee-abs: error:") and needle in err
+
+
+def test_run_with_the_hydraulic_brake(capsys):
+    assert main(["run", "--speed", "5", "--controller", "bisection", "--json",
+                 "--actuator", "hydraulic:tau=0.03"]) == 0
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["actuator"] == "hydraulic:tau=0.03,dead=0.002,rate=30000" and obj["stopped"]
 
 
 def test_unwritable_out_dir(tmp_path, capsys):

@@ -18,6 +18,7 @@ from . import __version__
 from .control import CONTROLLERS, DCEEController, make_controller
 from .errors import InputError
 from .estimation.rpf import check_particle_count
+from .vehicle.actuator import parse_actuator
 from .road import DistanceSwitchRoad, TimeSwitchRoad, parse_road, parse_surface
 
 #: Particles of ``--observer rpf`` unless ``--particles`` says otherwise.
@@ -151,6 +152,10 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--speed", type=_positive_float("speed"), default=20.0,
                      help="initial speed [m/s] (default 20)")
     run.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    run.add_argument("--actuator", metavar="BRAKE", default="ideal",
+                     help="the brake between command and wheel: ideal (default), hydraulic "
+                          "(tau 10 ms, dead time 2 ms, 30000 N m/s) or "
+                          "hydraulic:tau=S,dead=S,rate=NM_PER_S")
     run.add_argument("--out", metavar="DIR", help="write run.png, the time series and summary.json")
     run.add_argument("--format", choices=("csv", "parquet"), default="csv",
                      help="time-series format with --out (default csv; parquet needs pandas, "
@@ -211,6 +216,7 @@ def _cmd_run(args) -> int:
     controller = make_controller(args.controller, **_controller_settings(args))
     road = _road_from_args(args)
     observer = _observer_from_args(args)
+    actuator = parse_actuator(args.actuator)
     out = prepare_out_dir(args.out) if args.out else None
     if out is not None:                   # an older run's files would sit beside the new ones
         for name in RUN_OUTPUTS:
@@ -225,7 +231,7 @@ def _cmd_run(args) -> int:
     show_progress = not args.json and sys.stderr.isatty()
     progress = _progress_printer(args.speed) if show_progress else None
     result = simulate(controller, road, args.speed, seed=args.seed, observer=observer,
-                      progress=progress)
+                      actuator=actuator, progress=progress)
     if show_progress:
         sys.stderr.write("\r" + " " * 60 + "\r")
     summary = result.summary()
@@ -420,6 +426,7 @@ def _summary_table(s) -> str:
         ("controller", s["controller"]),
         ("surface", s["surface"]),
         ("initial speed", f"{s['v0_mps']:g} m/s (seed {s['seed']})"),
+        ("brake", s.get("actuator", "ideal")),
         ("stopped", "yes" if s["stopped"] else f"no, not by t_max = {s['t_max_s']:.1f} s"),
         ("stop time", f"{_fmt(s['stop_time_s'], '.3f')} s  (bound {s['bound_time_s']:.3f} s)"),
         ("stop distance", f"{_fmt(s['stop_distance_m'], '.2f')} m  "

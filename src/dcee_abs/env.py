@@ -1,7 +1,7 @@
 """The braking environment: plant, road and sensors, one control period per step.
 
 :class:`BrakingEnv` is the world a brake controller lives in.  It holds the
-7-DOF plant, the road and the sensors (and, in time, the actuator), and steps
+7-DOF plant, the road, the brake actuator and the sensors, and steps
 them one control period ``dt`` at a time with the stepwise interface of
 Gymnasium::
 
@@ -45,6 +45,7 @@ from .errors import InputError
 from .metrics import LOCK_MIN_SPEED, LOCK_SLIP, BrakingBound, stopping_bound
 from .road.schedule import as_road
 from .sensors import SpeedSensors
+from .vehicle.actuator import parse_actuator
 from .vehicle.params import VehicleParams
 from .vehicle.plant import PlantOutputs, SevenDofPlant, StateIndex
 
@@ -146,6 +147,10 @@ class BrakingEnv:
         Speed that ends the episode [m/s] (default 0.5 m/s); below ``v0``.
     t_max : float, optional
         Longest episode [s]; default three times the bound's stop time plus 2 s.
+    actuator : IdealBrake, HydraulicBrake or str, optional
+        Between the commanded torque and the wheel
+        (:mod:`~dcee_abs.vehicle.actuator`; default the paper's ideal brake;
+        text such as ``"hydraulic:tau=0.01"`` is parsed).
 
     Attributes
     ----------
@@ -169,7 +174,7 @@ class BrakingEnv:
 
     def __init__(self, road="dry", v0: float = 20.0, *, vehicle: VehicleParams | None = None,
                  sensors: SpeedSensors | None = None, dt: float = DT, substep: float = 1e-4,
-                 v_stop: float = V_STOP, t_max: float | None = None) -> None:
+                 v_stop: float = V_STOP, t_max: float | None = None, actuator=None) -> None:
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
             raise InputError(f"control period {dt!r} s must be a finite number > 0")
         if not (isinstance(v_stop, (int, float)) and math.isfinite(v_stop) and v_stop >= 0):
@@ -179,6 +184,7 @@ class BrakingEnv:
             raise InputError(f"t_max {t_max!r} s must be a finite number > 0")
         self.vehicle = vehicle or VehicleParams()
         self.sensors = sensors or SpeedSensors()
+        self.actuator = parse_actuator(actuator if actuator is not None else "ideal")
         self.dt = float(dt)
         self.substep = substep
         self.v_stop = float(v_stop)
@@ -246,13 +252,15 @@ class BrakingEnv:
         self.k = 0
         self.t = 0.0
         self.state = self.plant.initial_state(self.v0)
+        self.actuator.reset(self.dt, self.u_max)
         self.u_prev = 0.0
         self.stop_time = self.stop_distance = None
         self._sample()
         return self.measurement, {"t": 0.0, "k": 0}
 
     def step(self, torque: float) -> tuple[np.ndarray, float, bool, bool, dict]:
-        """Hold ``torque`` [N m per front wheel] for one period; measure the new state.
+        """Command ``torque`` [N m per front wheel] for one period (the actuator
+        turns it into the torque the wheel gets, :attr:`u_prev`); measure the new state.
 
         Returns
         -------
@@ -266,7 +274,8 @@ class BrakingEnv:
         info : dict
             ``t`` [s], ``k``, and at the stop ``stop_time_s`` [s], ``stop_distance_m`` [m].
         """
-        u = min(max(torque_value(torque), 0.0), self.u_max)
+        command = min(max(torque_value(torque), 0.0), self.u_max)
+        u = self.actuator.apply(command)                 # the torque the wheel gets
         s, t, dt = self.state, self.t, self.dt
         s_next = self.plant.step(t, s, u, dt)
         if not np.all(np.isfinite(s_next)):

@@ -32,7 +32,8 @@ SIGNAL_UNITS: dict[str, str] = {
     "Fx_rear": "N",
     "peak_front": "N",        # mu_peak of the surface times the axle load
     "peak_rear": "N",
-    "torque": "N m",          # brake torque per front wheel
+    "torque": "N m",          # brake torque per front wheel, as commanded
+    "brake_torque": "N m",    # ... and as the actuator applied it (period mean)
     "pitch": "rad",
     "heave": "m",
     "y_U": "m/s",             # measurements
@@ -140,6 +141,10 @@ class Recorder:
             d[f"ctrl_{f}"][k] = diagnostics[f]
         self._step_us[k] = step_us
         self.k = k + 1
+
+    def applied(self, torque: float) -> None:
+        """The torque the actuator applied over the last sampled period [N m]."""
+        self._data["brake_torque"][self.k - 1] = torque
 
     def signals(self) -> dict[str, np.ndarray]:
         """Every series, trimmed to the samples taken (copies)."""

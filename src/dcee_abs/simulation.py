@@ -108,7 +108,7 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
              vehicle: VehicleParams | None = None, sensors: SpeedSensors | None = None,
              seed: int | np.random.SeedSequence = 0, dt: float = DT, substep: float = 1e-4,
              v_stop: float = V_STOP, t_max: float | None = None,
-             observer=None,
+             observer=None, actuator=None,
              progress: Callable[[float, float], None] | None = None) -> SimulationResult:
     """Run one straight-line stop in closed loop.
 
@@ -135,6 +135,10 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
         Speed that ends the run [m/s] (default 0.5 m/s).
     t_max : float, optional
         Longest run [s]; default three times the bound's stop time plus 2 s.
+    actuator : IdealBrake, HydraulicBrake or str, optional
+        The brake between the controller's command and the wheel (default
+        ideal; see :mod:`~dcee_abs.vehicle.actuator`).  The controller is told
+        nothing of it; the applied torque is recorded as ``brake_torque``.
     observer : estimator, optional
         A state and tyre estimator (such as
         :class:`~dcee_abs.estimation.RegularizedParticleFilter`) run beside the
@@ -152,7 +156,7 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
     SimulationResult
     """
     env = BrakingEnv(road, v0, vehicle=vehicle, sensors=sensors, dt=dt, substep=substep,
-                     v_stop=v_stop, t_max=t_max)
+                     v_stop=v_stop, t_max=t_max, actuator=actuator)
     y, _ = env.reset(seed=seed)
     controller.reset(ControlContext(vehicle=env.vehicle, dt=env.dt, u_max=env.u_max,
                                     rng=env.streams.controller))
@@ -182,6 +186,7 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
         u = _checked_torque(u, controller, t, env.u_max)
         recorder.sample(env, u, step_us, controller.diagnostics if diag_fields else None)
         y, _, terminated, truncated, _ = env.step(u)
+        recorder.applied(env.u_prev)
         if terminated or truncated:
             break
         if progress is not None and env.k % 100 == 0:
@@ -225,6 +230,7 @@ def _result(env: BrakingEnv, controller, recorder: Recorder, watched) -> Simulat
         "substep_s": env.plant.substep,
         "t_max_s": env.t_max,
         "R_m": env.vehicle.R,
+        "actuator": env.actuator.describe(),
     }
     if watched is not None:
         settings["observer"] = getattr(watched, "name", type(watched).__name__)

@@ -1,0 +1,134 @@
+"""Brake actuators (SPEC 12): the torque a wheel gets for the torque asked of it.
+
+The plant holds one brake torque over each control period ``dt``.  An actuator
+sits between the controller's command and the plant (data flows one way:
+controller, actuator, plant) and says which torque that is:
+
+* :class:`IdealBrake` (the paper's, the default): the command, at once.
+* :class:`HydraulicBrake`: a dead time ``dead``, then a first-order lag with
+  time constant ``tau``, whose rate of change is limited to ``rate``.  With the
+  command ``c`` held over each period, the lag's state at the period's end is
+  exactly ``x + (y - x) exp(-dt / tau)`` (``x`` the delayed command, ``y`` the
+  state at its start), then limited to ``y +- rate dt``; the plant gets the
+  mean of the state over the period (the trapezoid of its two ends).  A dead
+  time that is not a whole number of periods is the period mean of the
+  delayed, held command: a blend of the two commands it straddles.
+  The preset (SPEC 12): ``tau`` 10 ms (MathWorks ``sldemo_absbrake``), dead
+  time 2 ms, full scale in 0.1 s (30 000 N m/s for 3000 N m).
+
+Text form (command line and campaigns, :func:`parse_actuator`): ``ideal``,
+``hydraulic`` or ``hydraulic:tau=0.01,dead=0.002,rate=30000`` (any subset).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+from ..errors import InputError
+
+
+@dataclass
+class IdealBrake:
+    """Torque as commanded, at once (the paper's actuator)."""
+
+    name = "ideal"
+
+    def reset(self, dt: float, u_max: float) -> None:
+        """Start a run with control period ``dt`` [s] and torque limit ``u_max`` [N m]."""
+        self.torque = 0.0
+
+    def apply(self, command: float) -> float:
+        """The torque [N m] held over this period for ``command`` [N m]."""
+        self.torque = float(command)
+        return self.torque
+
+    def describe(self) -> str:
+        return "ideal"
+
+
+@dataclass
+class HydraulicBrake:
+    """A hydraulic brake: dead time, first-order lag, rate limit (module doc).
+
+    Parameters
+    ----------
+    tau : float
+        Time constant of the lag [s] (> 0).
+    dead : float
+        Dead time [s] (>= 0).
+    rate : float
+        Largest rate of change of the torque [N m/s] (> 0; ``inf``: none).
+    """
+
+    tau: float = 0.01
+    dead: float = 0.002
+    rate: float = 30000.0
+    torque: float = field(default=0.0, init=False)
+
+    name = "hydraulic"
+
+    def __post_init__(self):
+        for key, value, ok in (("tau", self.tau, lambda v: v > 0 and math.isfinite(v)),
+                               ("dead", self.dead, lambda v: 0 <= v < 10 and math.isfinite(v)),
+                               ("rate", self.rate, lambda v: v > 0)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not ok(value):
+                raise InputError(f"hydraulic brake: {key}={value!r} must be "
+                                 + {"tau": "a time constant > 0 s",
+                                    "dead": "a dead time from 0 to 10 s",
+                                    "rate": "a rate > 0 N m/s"}[key])
+
+    def reset(self, dt: float, u_max: float) -> None:
+        """Start a run with control period ``dt`` [s] and torque limit ``u_max`` [N m]."""
+        self.dt = float(dt)
+        periods = self.dead / self.dt
+        whole = math.floor(periods + 1e-9)
+        self._fraction = periods - whole if periods - whole > 1e-9 else 0.0
+        self._queue = deque([0.0] * (whole + 1), maxlen=whole + 2)
+        self._decay = math.exp(-self.dt / self.tau)
+        self._step = self.rate * self.dt
+        self.torque = 0.0
+
+    def apply(self, command: float) -> float:
+        """The mean torque [N m] over this period for ``command`` [N m] (module doc)."""
+        q = self._queue                   # commands k - n - 1 ... k (n whole periods of dead time)
+        q.append(float(command))
+        x = (1.0 - self._fraction) * q[1] + self._fraction * q[0]   # delayed, period mean
+        y = self.torque
+        target = x + (y - x) * self._decay               # exact lag over the period
+        y_next = y + min(max(target - y, -self._step), self._step)
+        self.torque = y_next
+        return 0.5 * (y + y_next)
+
+    def describe(self) -> str:
+        return f"hydraulic:tau={self.tau:g},dead={self.dead:g},rate={self.rate:g}"
+
+
+#: Actuators by name, with their default settings.
+ACTUATORS = {"ideal": IdealBrake, "hydraulic": HydraulicBrake}
+
+
+def parse_actuator(text) -> IdealBrake | HydraulicBrake:
+    """An actuator from its text form (module doc), or ``InputError`` naming what is wrong."""
+    if isinstance(text, (IdealBrake, HydraulicBrake)):
+        return text
+    if not isinstance(text, str) or not text.strip():
+        raise InputError(f"actuator {text!r}: give ideal or hydraulic[:tau=S,dead=S,rate=NM_PER_S]")
+    name, _, rest = text.strip().partition(":")
+    if name not in ACTUATORS:
+        raise InputError(f"unknown actuator {name!r}: choose from {', '.join(ACTUATORS)}")
+    if name == "ideal":
+        if rest:
+            raise InputError(f"actuator {text!r}: ideal takes no settings")
+        return IdealBrake()
+    settings = {}
+    for item in filter(None, (part.strip() for part in rest.split(","))):
+        key, eq, value = item.partition("=")
+        if not eq or key not in ("tau", "dead", "rate"):
+            raise InputError(f"actuator {text!r}: {item!r} is not tau=, dead= or rate=")
+        try:
+            settings[key] = float(value)
+        except ValueError:
+            raise InputError(f"actuator {text!r}: {key}={value!r} is not a number") from None
+    return HydraulicBrake(**settings)
