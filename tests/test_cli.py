@@ -66,6 +66,8 @@ def test_parquet_time_series(tmp_path, capsys):
     (["--surface", "5,1.4,1e-300,-1"], "control periods"),
     (["--actuator", "hydraulic:tau=0"], "tau=0"),
     (["--actuator", "drum"], "'drum'"),
+    (["--fault", "bogus:U@0"], "'bogus'"),
+    (["--fault", "bias:U@0"], "needs a value"),
 ])
 def test_bad_input_one_line_exit_2(argv, needle, capsys):
     assert main(["run", *argv]) == 2
@@ -78,6 +80,13 @@ def test_run_with_the_hydraulic_brake(capsys):
                  "--actuator", "hydraulic:tau=0.03"]) == 0
     obj = json.loads(capsys.readouterr().out)
     assert obj["actuator"] == "hydraulic:tau=0.03,dead=0.002,rate=30000" and obj["stopped"]
+
+
+def test_run_with_sensor_faults(capsys):
+    assert main(["run", "--speed", "5", "--controller", "bisection", "--json",
+                 "--fault", "spike:omega_f:10sigma@0.1", "--fault", "dropout:U@0.2+0.05"]) == 0
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["faults"] == "spike:omega_f:10sigma@0.1 dropout:U@0.2+0.05"
 
 
 def test_unwritable_out_dir(tmp_path, capsys):

@@ -18,6 +18,8 @@ from . import __version__
 from .control import CONTROLLERS, DCEEController, make_controller
 from .errors import InputError
 from .estimation.rpf import check_particle_count
+from .faults import FaultySensors
+from .sensors import SpeedSensors
 from .vehicle.actuator import parse_actuator
 from .road import DistanceSwitchRoad, TimeSwitchRoad, parse_road, parse_surface
 
@@ -152,6 +154,10 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--speed", type=_positive_float("speed"), default=20.0,
                      help="initial speed [m/s] (default 20)")
     run.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    run.add_argument("--fault", metavar="FAULT", action="append", default=[],
+                     help="a sensor fault KIND:SIGNAL[:VALUE]@START[+DURATION], for example "
+                          "bias:U:+10%%@0, stuck:omega_f@0.3, dropout:all@0.3+0.05 (kinds: "
+                          "dropout, nan, zero, stuck, bias, spike, noise); may be repeated")
     run.add_argument("--actuator", metavar="BRAKE", default="ideal",
                      help="the brake between command and wheel: ideal (default), hydraulic "
                           "(tau 10 ms, dead time 2 ms, 30000 N m/s) or "
@@ -217,6 +223,7 @@ def _cmd_run(args) -> int:
     road = _road_from_args(args)
     observer = _observer_from_args(args)
     actuator = parse_actuator(args.actuator)
+    sensors = FaultySensors(SpeedSensors(), args.fault) if args.fault else None
     out = prepare_out_dir(args.out) if args.out else None
     if out is not None:                   # an older run's files would sit beside the new ones
         for name in RUN_OUTPUTS:
@@ -231,7 +238,7 @@ def _cmd_run(args) -> int:
     show_progress = not args.json and sys.stderr.isatty()
     progress = _progress_printer(args.speed) if show_progress else None
     result = simulate(controller, road, args.speed, seed=args.seed, observer=observer,
-                      actuator=actuator, progress=progress)
+                      actuator=actuator, sensors=sensors, progress=progress)
     if show_progress:
         sys.stderr.write("\r" + " " * 60 + "\r")
     summary = result.summary()
@@ -427,6 +434,7 @@ def _summary_table(s) -> str:
         ("surface", s["surface"]),
         ("initial speed", f"{s['v0_mps']:g} m/s (seed {s['seed']})"),
         ("brake", s.get("actuator", "ideal")),
+        *([("sensor faults", s["faults"])] if s.get("faults") else []),
         ("stopped", "yes" if s["stopped"] else f"no, not by t_max = {s['t_max_s']:.1f} s"),
         ("stop time", f"{_fmt(s['stop_time_s'], '.3f')} s  (bound {s['bound_time_s']:.3f} s)"),
         ("stop distance", f"{_fmt(s['stop_distance_m'], '.2f')} m  "

@@ -62,6 +62,20 @@ MAX_STEPS = 2_000_000
 MAX_SPEED = 200.0
 
 
+def as_measurement(y) -> np.ndarray:
+    """A sensor's reading as a float array ``[U, omega_f, omega_r]``; ``None``, for the
+    whole reading or any part of it, is a missing sample (NaN)."""
+    if y is None:
+        return np.full(3, np.nan)
+    try:
+        out = np.array([np.nan if v is None else v for v in y], dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"sensors returned {y!r}: not three numbers [U, omega_f, omega_r]") from None
+    if out.shape != (3,):
+        raise ValueError(f"sensors returned {y!r}: not three numbers [U, omega_f, omega_r]")
+    return out
+
+
 def torque_value(torque) -> float:
     """``torque`` as a float [N m], if it is one finite real number.
 
@@ -253,6 +267,8 @@ class BrakingEnv:
         self.t = 0.0
         self.state = self.plant.initial_state(self.v0)
         self.actuator.reset(self.dt, self.u_max)
+        if callable(getattr(self.sensors, "reset", None)):
+            self.sensors.reset(self.dt)                  # sensors with a clock (faults)
         self.u_prev = 0.0
         self.stop_time = self.stop_distance = None
         self._sample()
@@ -302,7 +318,7 @@ class BrakingEnv:
         pair = _checked_surfaces(self.road, self.t, *self.plant.road_positions(s))
         self.outputs: PlantOutputs = self.plant.evaluate(self.t, s, self.u_prev)
         self.front_surface = pair[0]
-        self.measurement = self.sensors.measure(s, self.streams.sensors)
+        self.measurement = as_measurement(self.sensors.measure(s, self.streams.sensors))
 
     def _reward(self) -> float:
         out = self.outputs

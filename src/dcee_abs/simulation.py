@@ -232,6 +232,8 @@ def _result(env: BrakingEnv, controller, recorder: Recorder, watched) -> Simulat
         "R_m": env.vehicle.R,
         "actuator": env.actuator.describe(),
     }
+    if callable(getattr(env.sensors, "describe", None)):
+        settings["faults"] = env.sensors.describe()
     if watched is not None:
         settings["observer"] = getattr(watched, "name", type(watched).__name__)
         settings["particles"] = getattr(watched, "n", None)
