@@ -1,0 +1,17 @@
+"""The study scripts run end to end on a small case and write what they claim."""
+
+from dcee_abs.experiments import reliability
+
+
+def test_the_fault_matrix_writes_one_row_per_case(tmp_path, monkeypatch):
+    monkeypatch.setattr(reliability, "FAULTS", ("zero:omega_r@0.3", "bias:U:+10%@0"))
+    monkeypatch.setattr(reliability, "ROADS", ("dry",))
+    out = tmp_path / "r.md"
+    assert reliability.main(["--out", str(out), "--seeds", "1", "--controllers", "bisection",
+                             "--workers", "1"]) == 0
+    text = out.read_text()
+    assert "python -m dcee_abs.experiments.reliability --seeds 1" in text
+    rows = [line for line in text.splitlines() if line.startswith("| bisection")]
+    assert [r.split(" | ")[1] for r in rows] == ["none", "none", "zero:omega_r@0.3",
+                                                  "bias:U:+10%@0"]
+    assert all("1/1" in r for r in rows)
