@@ -26,9 +26,14 @@ class SpeedSensors:
     ----------
     variance : tuple of 3 floats
         Noise variances of U [m^2/s^2], omega_f and omega_r [rad^2/s^2].
+    body_speed : bool
+        Whether the car measures its body speed (the paper's does; production
+        cars do not, SPEC 12: then every U reading is missing, NaN, and U must
+        come from the wheels).
     """
 
     variance: tuple[float, float, float] = PAPER_NOISE_VARIANCE
+    body_speed: bool = True
 
     def __post_init__(self):
         if len(self.variance) != 3 or not all(v >= 0 for v in self.variance):
@@ -49,4 +54,7 @@ class SpeedSensors:
 
     def measure(self, state: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """One noisy measurement ``[U, omega_f, omega_r]`` [m/s, rad/s, rad/s]."""
-        return self.true_output(state) + rng.standard_normal(3) * np.sqrt(self.variance)
+        y = self.true_output(state) + rng.standard_normal(3) * np.sqrt(self.variance)
+        if not self.body_speed:
+            y[0] = np.nan
+        return y

@@ -115,3 +115,24 @@ def test_faults_reach_the_closed_loop_and_the_summary():
     env = BrakingEnv("dry", 5.0, sensors=sensors)      # the clock restarts with each episode
     env.reset(seed=0)
     assert env.measurement[2] != 0.0
+
+
+def test_without_a_body_speed_sensor_u_comes_from_the_wheels():
+    from dcee_abs.control.dcee import DCEEController
+    sensors = SpeedSensors(body_speed=False)
+    y = sensors.measure(BrakingEnv("dry", 10.0).plant.initial_state(10.0),
+                        np.random.default_rng(0))
+    assert math.isnan(y[0]) and np.all(np.isfinite(y[1:]))
+    for controller in (DCEEController(particles=500), make_controller("bisection")):
+        r = simulate(controller, "dry", 10.0, seed=0, sensors=sensors)
+        assert r.metrics.stopped and r.metrics.wheel_lock_longest_s == 0.0
+        assert r.metrics.distance_ratio < 1.1
+
+
+def test_the_filter_starts_from_the_wheels_without_u():
+    from dcee_abs.estimation import RegularizedParticleFilter
+    f = RegularizedParticleFilter(n=200)
+    post = f.reset(np.array([np.nan, 33.0, 33.5]), np.random.default_rng(0))
+    assert abs(post.mean[0] - 33.5 * f.model.vehicle.R) < 2.0
+    with pytest.raises(ValueError, match="no finite speed"):
+        f.reset(np.array([np.nan, np.nan, np.nan]), np.random.default_rng(0))

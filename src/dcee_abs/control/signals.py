@@ -103,17 +103,25 @@ class SpeedConditioner:
         self.lp_kappa = LowPassFilter(20.0, dt)
         self.kappa_smooth = 0.0
         self._wf_prev: float | None = None
+        self._since = 0.0
         self.U = self.omega_f = self.domega_f = self.kappa = self.Fx = self.mu = 0.0
 
     def update(self, y, u_prev: float) -> None:
         """Take the measurement ``y = [U, omega_f, omega_r]`` and the torque applied since
         the last one ``u_prev`` [N m]; refresh every estimate."""
         v = self.vehicle
-        self.U = self.lp_U.filter(float(y[0]))
-        wf = self.lp_wf.filter(float(y[1]))
-        if self._wf_prev is not None:
-            self.domega_f = self.lp_dwf.filter((wf - self._wf_prev) / self.dt)
-        self._wf_prev = wf
+        U_in = float(y[0])
+        if not math.isfinite(U_in):      # no body speed: the free-rolling rear wheel's (SPEC 12)
+            U_in = float(y[2]) * v.R
+        self.U = self.lp_U.filter(U_in)  # (a missing sample holds the filter)
+        self._since += self.dt
+        if math.isfinite(float(y[1])):
+            wf = self.lp_wf.filter(float(y[1]))
+            if self._wf_prev is not None:  # over the time since the last wheel sample
+                self.domega_f = self.lp_dwf.filter((wf - self._wf_prev) / self._since)
+            self._wf_prev, self._since = wf, 0.0
+        else:
+            wf = self.lp_wf.value if self.lp_wf.value is not None else math.nan
         self.omega_f = wf
         self.kappa = slip(wf, self.U, v.R, U_FLOOR)                   # eq. (9)
         self.kappa_smooth = self.lp_kappa.filter(self.kappa)

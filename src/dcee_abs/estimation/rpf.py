@@ -19,6 +19,8 @@ the torque ``u_{k-1}`` applied since the last one:
 
 from __future__ import annotations
 
+import math
+
 from functools import cached_property
 
 import numpy as np
@@ -109,6 +111,21 @@ def check_particle_count(n) -> None:
                          "(about 1 kB of memory each)")
 
 
+def _free_rolling_centre(y0: np.ndarray, R: float) -> np.ndarray:
+    """``y0`` = [U, omega_f, omega_r] with missing components from ``omega R = U``."""
+    out = np.array(y0, dtype=float)
+    if out.shape != (3,):
+        raise ValueError(f"the first measurement {y0!r} must be [U, omega_f, omega_r]")
+    speeds = [v for v in (out[0], out[2] * R, out[1] * R) if math.isfinite(v)]
+    if not speeds:
+        raise ValueError(f"the first measurement {y0} has no finite speed to centre the prior on")
+    U = speeds[0]
+    for i, value in enumerate((U, U / R, U / R)):
+        if not math.isfinite(out[i]):
+            out[i] = value
+    return out
+
+
 class RegularizedParticleFilter:
     """Joint estimation of ``[U, omega_f, omega_r]`` and ``[B, C, D, E]``.
 
@@ -161,6 +178,7 @@ class RegularizedParticleFilter:
         vehicle = vehicle or VehicleParams()
         self.n = int(n)
         self.model = model or DoubleCornerModel(vehicle, dt=dt)
+        self._R = getattr(getattr(self.model, "vehicle", None), "R", vehicle.R)   # wheel radius [m]
         self.prior = prior or UniformPrior()
         self.likelihood = likelihood or GaussianLikelihood()
         self.resampler = resampler or StratifiedResampler()
@@ -202,7 +220,12 @@ class RegularizedParticleFilter:
 
     # ------------------------------------------------------------------ run
     def reset(self, y0: np.ndarray, rng: np.random.Generator) -> Posterior:
-        """Draw the prior around the first measurement and weight it by ``y0``."""
+        """Draw the prior around the first measurement and weight it by ``y0``.
+
+        A missing component of ``y0`` (NaN) is centred on the others through
+        free rolling, ``omega R = U`` (a car without a body-speed sensor starts
+        from its rolling rear wheels); at least one speed must be measured.
+        """
         self._rng = rng
         self._resets = 0
         self._reset_requested = False
@@ -213,9 +236,8 @@ class RegularizedParticleFilter:
         if self.trigger is not None:
             self.trigger.reset()
         y0 = np.asarray(y0, dtype=float)
-        if not np.all(np.isfinite(y0)):
-            raise ValueError(f"the first measurement must be finite to centre the prior: {y0}")
-        self.particles = ParticleSet.uniform(self.prior.sample(y0, self.n, rng))
+        centre = _free_rolling_centre(y0, self._R)
+        self.particles = ParticleSet.uniform(self.prior.sample(centre, self.n, rng))
         return self._update(y0, P=float("nan"), reset=False)
 
     def step(self, y: np.ndarray, u_prev: float, P: float | None = None) -> Posterior:

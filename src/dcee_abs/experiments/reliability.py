@@ -3,7 +3,8 @@
 ``python -m dcee_abs.experiments.reliability --out docs/results/reliability.md``
 brakes every controller from 20 m/s on dry, wet and snow over ``--seeds``
 seeds: fault-free with the ideal brake and with the hydraulic preset, and with
-each single fault of :data:`FAULTS` (ideal brake).  Each faulty run is set
+each single fault of :data:`FAULTS` (ideal brake), and without a body-speed
+sensor (U from the wheels).  Each faulty run is set
 beside the fault-free run of the same controller, road and seed; the worst
 seed counts.  Nothing here handles the faults yet: this is the state the
 fault handling of the sensors-and-brakes issue starts from.
@@ -27,12 +28,17 @@ FAULTS = ("bias:U:+10%@0", "bias:omega_f:+10%@0", "bias:omega_r:+10%@0", "stuck:
           "stuck:U@0.3", "dropout:all@0.3+0.05", "dropout:all@0.3", "spike:omega_f:10sigma@0.4",
           "noise:all:x10@0", "zero:omega_r@0.3", "zero:omega_f@0.3", "nan:U@0.3+0.2")
 CONTROLLERS = ("oracle", "csp", "bisection", "dcee")
+#: The case of a car without a body-speed sensor (production cars, SPEC 12).
+NO_BODY_SPEED = "no body-speed sensor"
 ROADS = ("dry", "wet", "snow")
 
 
 def _one(job):
     controller, road, seed, fault, actuator = job
-    sensors = None if fault is None else FaultySensors(SpeedSensors(), [fault])
+    if fault == NO_BODY_SPEED:
+        sensors = SpeedSensors(body_speed=False)
+    else:
+        sensors = None if fault is None else FaultySensors(SpeedSensors(), [fault])
     r = simulate(make_controller(controller), road, 20.0, seed=seed, sensors=sensors,
                  actuator=actuator)
     m = r.metrics
@@ -48,7 +54,8 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     args = ap.parse_args(argv)
     seeds = range(args.seeds)
-    cases = [(None, "ideal"), (None, "hydraulic"), *((f, "ideal") for f in FAULTS)]
+    cases = [(None, "ideal"), (None, "hydraulic"), (NO_BODY_SPEED, "ideal"),
+             *((f, "ideal") for f in FAULTS)]
     jobs = [(c, road, seed, fault, act) for c in args.controllers for road in ROADS
             for seed in seeds for fault, act in cases]
     results, wall = run_parallel(_one, jobs, args.workers)
