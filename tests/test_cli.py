@@ -68,6 +68,8 @@ def test_parquet_time_series(tmp_path, capsys):
     (["--actuator", "drum"], "'drum'"),
     (["--fault", "bogus:U@0"], "'bogus'"),
     (["--fault", "bias:U@0"], "needs a value"),
+    (["--wheel-sensor", "magnetic"], "'magnetic'"),
+    (["--wheel-sensor", "toothed:teeth=2"], "teeth 2"),
 ])
 def test_bad_input_one_line_exit_2(argv, needle, capsys):
     assert main(["run", *argv]) == 2
@@ -87,6 +89,13 @@ def test_run_with_sensor_faults(capsys):
                  "--fault", "spike:omega_f:10sigma@0.1", "--fault", "dropout:U@0.2+0.05"]) == 0
     obj = json.loads(capsys.readouterr().out)
     assert obj["faults"] == "spike:omega_f:10sigma@0.1 dropout:U@0.2+0.05"
+
+
+def test_run_with_toothed_rings_and_no_body_speed(capsys):
+    assert main(["run", "--speed", "5", "--controller", "bisection", "--json",
+                 "--wheel-sensor", "toothed:teeth=44", "--no-body-speed"]) == 0
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["sensors"] == "toothed:teeth=44 + no body speed" and obj["stopped"]
 
 
 def test_unwritable_out_dir(tmp_path, capsys):

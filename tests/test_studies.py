@@ -12,6 +12,7 @@ def test_the_fault_matrix_writes_one_row_per_case(tmp_path, monkeypatch):
     text = out.read_text()
     assert "python -m dcee_abs.experiments.reliability --seeds 1" in text
     rows = [line for line in text.splitlines() if line.startswith("| bisection")]
-    assert [r.split(" | ")[1] for r in rows] == ["none", "none", "no body-speed sensor",
+    assert [r.split(" | ")[1] for r in rows] == ["none", "none", "toothed wheel sensors",
+                                                  "toothed wheel sensors", "no body-speed sensor",
                                                   "zero:omega_r@0.3", "bias:U:+10%@0"]
     assert all("1/1" in r for r in rows)

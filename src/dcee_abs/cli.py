@@ -19,7 +19,7 @@ from .control import CONTROLLERS, DCEEController, make_controller
 from .errors import InputError
 from .estimation.rpf import check_particle_count
 from .faults import FaultySensors
-from .sensors import SpeedSensors
+from .sensors import make_sensors
 from .vehicle.actuator import parse_actuator
 from .road import DistanceSwitchRoad, TimeSwitchRoad, parse_road, parse_surface
 
@@ -158,6 +158,11 @@ def _build_parser() -> argparse.ArgumentParser:
                      help="a sensor fault KIND:SIGNAL[:VALUE]@START[+DURATION], for example "
                           "bias:U:+10%%@0, stuck:omega_f@0.3, dropout:all@0.3+0.05 (kinds: "
                           "dropout, nan, zero, stuck, bias, spike, noise); may be repeated")
+    run.add_argument("--wheel-sensor", metavar="SENSOR", default="gaussian",
+                     help="wheel-speed sensors: gaussian (the paper's, default) or "
+                          "toothed[:teeth=N] (a toothed ring, 48 teeth by default)")
+    run.add_argument("--no-body-speed", action="store_true",
+                     help="no body-speed sensor: U comes from the wheels")
     run.add_argument("--actuator", metavar="BRAKE", default="ideal",
                      help="the brake between command and wheel: ideal (default), hydraulic "
                           "(tau 10 ms, dead time 2 ms, 30000 N m/s) or "
@@ -223,7 +228,9 @@ def _cmd_run(args) -> int:
     road = _road_from_args(args)
     observer = _observer_from_args(args)
     actuator = parse_actuator(args.actuator)
-    sensors = FaultySensors(SpeedSensors(), args.fault) if args.fault else None
+    sensors = make_sensors(args.wheel_sensor, body_speed=not args.no_body_speed)
+    if args.fault:
+        sensors = FaultySensors(sensors, args.fault)
     out = prepare_out_dir(args.out) if args.out else None
     if out is not None:                   # an older run's files would sit beside the new ones
         for name in RUN_OUTPUTS:
@@ -434,6 +441,7 @@ def _summary_table(s) -> str:
         ("surface", s["surface"]),
         ("initial speed", f"{s['v0_mps']:g} m/s (seed {s['seed']})"),
         ("brake", s.get("actuator", "ideal")),
+        *([("sensors", s["sensors"])] if s.get("sensors", "gaussian") != "gaussian" else []),
         *([("sensor faults", s["faults"])] if s.get("faults") else []),
         ("stopped", "yes" if s["stopped"] else f"no, not by t_max = {s['t_max_s']:.1f} s"),
         ("stop time", f"{_fmt(s['stop_time_s'], '.3f')} s  (bound {s['bound_time_s']:.3f} s)"),
@@ -496,6 +504,10 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("dcee-abs: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:              # the reader went away (| head): stop quietly
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     return 1
 
 

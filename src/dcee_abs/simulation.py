@@ -210,6 +210,17 @@ def _checked_torque(u, controller, t: float, u_max: float) -> float:
     return min(max(value, 0.0), u_max)
 
 
+def _sensor_text(sensors) -> str:
+    """``gaussian`` or ``toothed:teeth=N``, ``+ no body speed``: the sensors of a run."""
+    inner = getattr(sensors, "sensors", sensors)               # under any faults
+    text = inner.describe() if callable(getattr(inner, "describe", None)) else (
+        "gaussian" if isinstance(inner, SpeedSensors) else type(inner).__name__)
+    body = getattr(inner, "body", inner)
+    if not getattr(body, "body_speed", True):
+        text += " + no body speed"
+    return text
+
+
 def _result(env: BrakingEnv, controller, recorder: Recorder, watched) -> SimulationResult:
     """Signals, metrics and settings of a finished run."""
     signals = recorder.signals()
@@ -232,7 +243,8 @@ def _result(env: BrakingEnv, controller, recorder: Recorder, watched) -> Simulat
         "R_m": env.vehicle.R,
         "actuator": env.actuator.describe(),
     }
-    if callable(getattr(env.sensors, "describe", None)):
+    settings["sensors"] = _sensor_text(env.sensors)
+    if hasattr(env.sensors, "faults"):
         settings["faults"] = env.sensors.describe()
     if watched is not None:
         settings["observer"] = getattr(watched, "name", type(watched).__name__)

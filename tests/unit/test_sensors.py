@@ -2,7 +2,9 @@
 
 import numpy as np
 
-from dcee_abs import SpeedSensors
+import pytest
+
+from dcee_abs import SpeedSensors, make_controller, simulate
 from dcee_abs.road import DRY, UniformRoad
 from dcee_abs.vehicle import SevenDofPlant, jaguar_xj
 
@@ -27,3 +29,52 @@ def test_same_generator_seed_same_noise():
     a = SpeedSensors().measure(s, np.random.default_rng(1))
     b = SpeedSensors().measure(s, np.random.default_rng(1))
     assert np.array_equal(a, b)
+
+
+def test_a_toothed_ring_reads_a_steady_wheel_exactly_and_holds_between_edges():
+    from dcee_abs.sensors import ToothedWheelSensors
+    from dcee_abs.vehicle.plant import SevenDofPlant, StateIndex
+    from dcee_abs.vehicle.params import VehicleParams
+    plant = SevenDofPlant(VehicleParams(), "dry")
+    state = plant.initial_state(2.0)                   # 2 m/s: omega about 6.3 rad/s
+    omega = 0.5 * (state[StateIndex.OMEGA_1] + state[StateIndex.OMEGA_2])
+    s = ToothedWheelSensors(teeth=48, body=SpeedSensors(variance=(0.0, 0.0, 0.0)))
+    s.reset(1e-3)
+    rng = np.random.default_rng(0)
+    readings = np.array([s.measure(state, rng)[1] for _ in range(200)])
+    gap = 2 * np.pi / 48 / omega                        # about 21 ms between edges
+    assert np.all(readings[: int(gap / 1e-3)] == 0.0)   # no two edges yet: a standing wheel
+    assert readings[-1] == pytest.approx(omega, rel=1e-9)
+    changes = np.count_nonzero(np.diff(readings))
+    assert changes <= 200e-3 / gap + 1                  # held between edges
+
+
+def test_a_toothed_ring_lags_a_decelerating_wheel_by_half_a_tooth():
+    from dcee_abs.sensors import ToothedWheelSensors
+    s = ToothedWheelSensors(teeth=48, body=SpeedSensors(variance=(0.0, 0.0, 0.0)))
+    s.reset(1e-3)
+    rng = np.random.default_rng(0)
+    state = np.zeros(11)
+    from dcee_abs.vehicle.plant import StateIndex
+    w0, a = 60.0, -100.0                                 # rad/s, rad/s^2
+    out = []
+    for k in range(300):
+        w = w0 + a * k * 1e-3
+        state[[StateIndex.OMEGA_1, StateIndex.OMEGA_2, StateIndex.OMEGA_3,
+               StateIndex.OMEGA_4]] = w
+        out.append((w, s.measure(state, rng)[1]))
+    w_true, reading = np.array(out).T
+    late = slice(100, 300)
+    # the reading is the mean speed over the last tooth interval, held until the next
+    # edge: it lags the wheel by half an interval just after an edge, by up to one and a
+    # half intervals (plus the period it is sampled in) just before the next
+    lag = (reading[late] - w_true[late]) / -a
+    interval = 2 * np.pi / 48 / w_true[late]
+    assert np.all(lag > 0.5 * interval - 1e-9) and np.all(lag < 1.5 * interval + 1e-3)
+    assert np.mean(lag / interval) == pytest.approx(1.0, abs=0.15)
+
+
+def test_toothed_rings_brake_in_closed_loop():
+    from dcee_abs.sensors import ToothedWheelSensors
+    r = simulate(make_controller("bisection"), "dry", 10.0, seed=0, sensors=ToothedWheelSensors())
+    assert r.metrics.stopped

@@ -4,7 +4,8 @@
 brakes every controller from 20 m/s on dry, wet and snow over ``--seeds``
 seeds: fault-free with the ideal brake and with the hydraulic preset, and with
 each single fault of :data:`FAULTS` (ideal brake), and without a body-speed
-sensor (U from the wheels).  Each faulty run is set
+sensor (U from the wheels), and with toothed wheel-speed sensors (48 teeth),
+with the ideal brake and the hydraulic preset.  Each faulty run is set
 beside the fault-free run of the same controller, road and seed; the worst
 seed counts.  Nothing here handles the faults yet: this is the state the
 fault handling of the sensors-and-brakes issue starts from.
@@ -19,7 +20,7 @@ import numpy as np
 
 from .. import make_controller, simulate
 from ..faults import FaultySensors
-from ..sensors import SpeedSensors
+from ..sensors import SpeedSensors, ToothedWheelSensors
 from .common import run_parallel, table, write_lines
 
 #: The faults of the matrix: the issue's examples, a 10 % bias on each signal,
@@ -30,6 +31,8 @@ FAULTS = ("bias:U:+10%@0", "bias:omega_f:+10%@0", "bias:omega_r:+10%@0", "stuck:
 CONTROLLERS = ("oracle", "csp", "bisection", "dcee")
 #: The case of a car without a body-speed sensor (production cars, SPEC 12).
 NO_BODY_SPEED = "no body-speed sensor"
+#: The case of toothed wheel-speed sensors (48 teeth) instead of the Gaussian ones.
+TOOTHED = "toothed wheel sensors"
 ROADS = ("dry", "wet", "snow")
 
 
@@ -37,6 +40,8 @@ def _one(job):
     controller, road, seed, fault, actuator = job
     if fault == NO_BODY_SPEED:
         sensors = SpeedSensors(body_speed=False)
+    elif fault == TOOTHED:
+        sensors = ToothedWheelSensors()
     else:
         sensors = None if fault is None else FaultySensors(SpeedSensors(), [fault])
     r = simulate(make_controller(controller), road, 20.0, seed=seed, sensors=sensors,
@@ -54,7 +59,8 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     args = ap.parse_args(argv)
     seeds = range(args.seeds)
-    cases = [(None, "ideal"), (None, "hydraulic"), (NO_BODY_SPEED, "ideal"),
+    cases = [(None, "ideal"), (None, "hydraulic"), (TOOTHED, "ideal"), (TOOTHED, "hydraulic"),
+             (NO_BODY_SPEED, "ideal"),
              *((f, "ideal") for f in FAULTS)]
     jobs = [(c, road, seed, fault, act) for c in args.controllers for road in ROADS
             for seed in seeds for fault, act in cases]
