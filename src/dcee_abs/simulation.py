@@ -159,7 +159,8 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
                      v_stop=v_stop, t_max=t_max, actuator=actuator)
     y, _ = env.reset(seed=seed)
     controller.reset(ControlContext(vehicle=env.vehicle, dt=env.dt, u_max=env.u_max,
-                                    rng=env.streams.controller))
+                                    rng=env.streams.controller,
+                                    actuator=env.actuator.describe()))
     inner = getattr(controller, "inner_estimator", None)
     if observer is not None and inner is not None:
         raise InputError(f"controller {_name(controller)!r} estimates on its own: "

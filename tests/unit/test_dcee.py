@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from dcee_abs import DRY, InputError, make_controller
+from dcee_abs import DRY, InputError, make_controller, simulate
 from dcee_abs.control import ControlContext, Measurement
 from dcee_abs.control.dcee import DCEEController
 from dcee_abs.vehicle import jaguar_xj
@@ -152,3 +152,24 @@ def test_particle_counts_that_are_not_counts_are_named(n):
     from dcee_abs.estimation import RegularizedParticleFilter
     with pytest.raises(ValueError, match="particle count"):
         RegularizedParticleFilter(n=n)
+
+
+def test_told_of_the_ideal_brake_dcee_runs_as_before():
+    from dcee_abs.control.dcee import DCEEController
+    a = simulate(DCEEController(particles=300), "dry", 6.0, seed=2)
+    b = simulate(DCEEController(particles=300, model_actuator=True), "dry", 6.0, seed=2)
+    assert np.array_equal(a["torque"], b["torque"]) and np.array_equal(a["U"], b["U"])
+
+
+def test_told_of_a_hydraulic_brake_dcee_judges_torques_as_they_arrive():
+    import math
+    from dcee_abs.control.base import ControlContext
+    from dcee_abs.control.dcee import DCEEController
+    from dcee_abs.vehicle import VehicleParams
+    c = DCEEController(particles=100, model_actuator=True)
+    c.reset(ControlContext(VehicleParams(), 1e-3, 3000.0, np.random.default_rng(0),
+                           actuator="hydraulic:tau=0.01,dead=0.002,rate=1e9"))
+    arriving = c._arriving(np.array([0.0, 1000.0, 2000.0]))
+    # from rest: the command is held 3 periods, the first two of them dead time
+    lag = 1 - math.exp(-1e-3 / 0.01)
+    assert np.allclose(arriving, np.array([0.0, 1000.0, 2000.0]) * 0.5 * lag)

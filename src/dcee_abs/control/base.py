@@ -38,12 +38,17 @@ class ControlContext:
         Largest brake torque per front wheel [N m].
     rng : numpy.random.Generator
         The controller's own random stream; it must draw from nothing else.
+    actuator : str
+        The brake between the command and the wheel, in the text form of
+        :func:`~dcee_abs.vehicle.actuator.parse_actuator` (``"ideal"`` by
+        default); a controller may model it or ignore it.
     """
 
     vehicle: VehicleParams
     dt: float
     u_max: float
     rng: np.random.Generator
+    actuator: str = "ideal"
 
 
 @dataclass(frozen=True)

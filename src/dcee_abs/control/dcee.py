@@ -26,6 +26,7 @@ Forces are per front tyre [N]; torque per front wheel [N m].
 
 from __future__ import annotations
 
+import copy
 from typing import ClassVar
 
 import numpy as np
@@ -38,6 +39,7 @@ from ..estimation.prior import WORLD_PRIOR
 from ..estimation.rpf import check_particle_count
 from ..paper import DCEE_M, DCEE_SIGMA_F
 from ..road._kernels import slip
+from ..vehicle.actuator import parse_actuator
 from ..road.tyre import U_FLOOR
 from . import _kernels as kernels
 from .safety import LockGuard
@@ -105,6 +107,14 @@ class DCEEController:
         :class:`~dcee_abs.estimation.RegularizedParticleFilter`; True:
         :data:`~dcee_abs.estimation.prior.WORLD_PRIOR`).  None: the filter
         only watches.
+    model_actuator : bool
+        Predict through the brake the controller is told of
+        (``ControlContext.actuator``): each candidate torque goes through a
+        copy of that actuator's present state, and the filter is given the
+        torque it predicts the wheel got.  A command reaches the wheel only after
+        the dead time, so each candidate is judged by the torque it gives in the
+        first period it arrives (one period ahead, as eq. 23, with that torque).
+        Off (default): the command is taken as the torque, as in the paper.
     guard : LockGuard, True or None
         The safety layer between DCEE's choice and the brake
         (:class:`~dcee_abs.control.safety.LockGuard`; True: its defaults).  Off by
@@ -124,6 +134,7 @@ class DCEEController:
                  relative_roughening=DEFAULT_RELATIVE_ROUGHENING, step_ratio: float = 2.0,
                  step_ratio_below: float = 1.0, prior: UniformPrior | None = None,
                  wide_prior: UniformPrior | bool | None = None,
+                 model_actuator: bool = False,
                  guard: LockGuard | bool | None = None) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
@@ -158,6 +169,7 @@ class DCEEController:
         if wide_prior not in (None, False) and not isinstance(wide_prior, UniformPrior):
             raise ValueError(f"wide_prior {wide_prior!r} must be a UniformPrior, True or None")
         self.wide_prior = wide_prior or None
+        self.model_actuator = bool(model_actuator)
         if guard is True:
             guard = LockGuard()
         if guard is not None and guard is not False and not isinstance(guard, LockGuard):
@@ -211,6 +223,13 @@ class DCEEController:
             if self.roughening or self.relative_roughening else None)
         if self.guard is not None:
             self.guard.reset(context)
+        self._brake = None
+        if self.model_actuator:
+            self._brake = parse_actuator(context.actuator)
+            self._brake.reset(context.dt, context.u_max)
+            dead = getattr(self._brake, "dead", 0.0)
+            self._arrival = int(np.ceil(dead / context.dt - 1e-9)) + 1   # periods to arrive
+        self._applied = 0.0                  # the torque the wheel got, as far as it knows
         self._u = 0.0
         self._P: float | None = None
         self._gap_time = 0.0
@@ -218,16 +237,18 @@ class DCEEController:
 
     def step(self, measurement: Measurement) -> float:
         f = self.filter
+        brake = self._brake
         if measurement.k == 0:
             post = f.reset(measurement.y, self._rng)
         else:
-            post = f.step(measurement.y, measurement.u_prev, P=self._P)
+            applied = self._applied if brake is not None else measurement.u_prev
+            post = f.step(measurement.y, applied, P=self._P)
         u_prev = measurement.u_prev
         ps = f.particles
         idx = self._resampler.resample(post.weights, self._rng, self.M)
         sub = ps.values[idx]
         u = np.minimum(np.maximum(u_prev + self.actions, 0.0), self._ctx.u_max)   # eq. (23b-c)
-        F_bar, F_star_bar, P = self.evaluate(sub, u)
+        F_bar, F_star_bar, P = self.evaluate(sub, u if brake is None else self._arriving(u))
         gap = F_bar - F_star_bar
         J = gap * gap + P if self.cost == "squared" else np.abs(gap) + P
         a = int(np.argmin(J))
@@ -238,12 +259,24 @@ class DCEEController:
             self._u = self.guard.apply(measurement, self._u)
             if self.guard.diagnostics["guard_releases"] > released:
                 f.request_widen()           # the believed peak was not there
+        if brake is not None:
+            self._applied = brake.apply(self._u)         # what the wheel gets this period
         self._watch_gap(measurement.t, float(F_bar[a]), float(F_star_bar[a]))
         # The diagnostics record is assembled when read, outside the control step.
         self._last = (float(u[a] - u_prev), float(F_bar[a]), float(F_star_bar[a]), self._P,
                       float(J[a]), post, f.diagnostics["n_eff"], f.diagnostics["resets"])
         self._diag = None
         return self._u
+
+    def _arriving(self, commands: np.ndarray) -> np.ndarray:
+        """The torque each command gives the wheel in the first period it reaches it
+        (after the brake's dead time), from the brake's present state [N m]."""
+        out = np.empty(len(commands))
+        for i, c in enumerate(commands):
+            b = copy.deepcopy(self._brake)
+            for _ in range(self._arrival):
+                out[i] = b.apply(c)
+        return out
 
     def _watch_gap(self, t: float, F_bar: float, F_star_bar: float) -> None:
         if self.gap_reset is None or not self.retrogressive:

@@ -36,15 +36,20 @@ TOOTHED = "toothed wheel sensors"
 ROADS = ("dry", "wet", "snow")
 
 
+#: Controllers of the study by label: a registered name and its settings.
+VARIANTS = {"dcee+told": ("dcee", {"model_actuator": True})}
+
+
 def _one(job):
     controller, road, seed, fault, actuator = job
+    name, settings = VARIANTS.get(controller, (controller, {}))
     if fault == NO_BODY_SPEED:
         sensors = SpeedSensors(body_speed=False)
     elif fault == TOOTHED:
         sensors = ToothedWheelSensors()
     else:
         sensors = None if fault is None else FaultySensors(SpeedSensors(), [fault])
-    r = simulate(make_controller(controller), road, 20.0, seed=seed, sensors=sensors,
+    r = simulate(make_controller(name, **settings), road, 20.0, seed=seed, sensors=sensors,
                  actuator=actuator)
     m = r.metrics
     return {"stopped": m.stopped, "distance": m.stop_distance_m if m.stopped else None,
