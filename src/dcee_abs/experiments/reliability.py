@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 
 import numpy as np
 
@@ -63,6 +64,7 @@ def main(argv=None) -> int:
     ap.add_argument("--controllers", nargs="+", default=list(CONTROLLERS))
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     args = ap.parse_args(argv)
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)     # before the long part
     seeds = range(args.seeds)
     cases = [(None, "ideal"), (None, "hydraulic"), (TOOTHED, "ideal"), (TOOTHED, "hydraulic"),
              (NO_BODY_SPEED, "ideal"),

@@ -79,6 +79,7 @@ def main(argv=None) -> int:
     ap.add_argument("--controllers", nargs="+", default=["dcee", "csp", "bisection"])
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     args = ap.parse_args(argv)
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)     # before the long part
     rs = roads(args.world, args.ice)
     names = ["oracle", *args.controllers]
     jobs = [(c, road, seed) for road in rs for seed in range(args.seeds) for c in names]
@@ -125,8 +126,9 @@ def main(argv=None) -> int:
                            if res["stopped"] else "did not stop"),
                           f"{res['longest']:.3f}", f"{res['released']:.2f}"]
                          for res, road, seed in worst[:10]]), ""]
-        _plots(args.out, rs, got, args.seeds, args.controllers[-1])
     write_lines(args.out, lines)
+    if worst:
+        _plots(args.out, rs, got, args.seeds, args.controllers[-1])
     return 0
 
 
