@@ -76,6 +76,10 @@ class LockGuard:
         the fraction ``peak_rise`` (and by 0.02 at least, above the noise of
         that estimate) since the release began and then fallen below
         ``recover_fraction`` of its largest value in the release [-].
+    peak_memory : float
+        How long the peak the wheel showed is remembered [s]: the road may
+        change (a peak learnt on ice would make the guard release in dry's
+        working range).
     lock_speed : float
         Body speed below which releases stop [m/s] (default 15 km/h, the speed
         of SPEC 11's lock rule: below it a lock is allowed, and the measured
@@ -93,6 +97,7 @@ class LockGuard:
     stall_time: float = 0.2
     fallback_slip: float = -0.06
     peak_rise: float = 0.1
+    peak_memory: float = 1.0
     recover_fraction: float = 0.8
     lock_speed: float = 15.0 / 3.6
     min_speed: float = 1.0
@@ -123,12 +128,15 @@ class LockGuard:
         self._releases = 0
         self._peak_slip = self.slip_recover       # slip below which the floor may act
         self._start_slip = self.slip_release      # slip that starts a release
+        self._peak_seen_t = math.inf              # when the wheel last showed its peak
         self.diagnostics = dict.fromkeys(self.fields, 0.0)
 
     def apply(self, measurement: Measurement, proposed: float) -> float:
         """The torque to apply [N m] given the controller's ``proposed`` one."""
         sc, t, dt = self._sc, measurement.t, self._ctx.dt
         sc.update(measurement.y, measurement.u_prev)
+        if t - self._peak_seen_t > self.peak_memory:    # the road may have changed: forget
+            self._peak_slip, self._start_slip = self.slip_recover, self.slip_release
         u = proposed
         fallback = False
         if sc.U > self.min_speed:
@@ -160,6 +168,7 @@ class LockGuard:
                     if over_the_peak:             # the wheel has shown where the peak is
                         self._peak_slip = min(self._peak_slip, -self._kappa_at_max)
                         self._start_slip = min(self.slip_release, 2.0 * self._peak_slip)
+                        self._peak_seen_t = t
                 else:
                     u = min(u, self.release_factor * measurement.u_prev)
             if not self._releasing:
