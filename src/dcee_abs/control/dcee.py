@@ -26,7 +26,6 @@ Forces are per front tyre [N]; torque per front wheel [N m].
 
 from __future__ import annotations
 
-import copy
 from typing import ClassVar
 
 import numpy as np
@@ -271,12 +270,7 @@ class DCEEController:
     def _arriving(self, commands: np.ndarray) -> np.ndarray:
         """The torque each command gives the wheel in the first period it reaches it
         (after the brake's dead time), from the brake's present state [N m]."""
-        out = np.empty(len(commands))
-        for i, c in enumerate(commands):
-            b = copy.deepcopy(self._brake)
-            for _ in range(self._arrival):
-                out[i] = b.apply(c)
-        return out
+        return np.array([self._brake.preview(c, self._arrival) for c in commands])
 
     def _watch_gap(self, t: float, F_bar: float, F_star_bar: float) -> None:
         if self.gap_reset is None or not self.retrogressive:

@@ -20,9 +20,10 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   of its largest value: on a curve whose peak lies at a slip of 0.02 (C near
   2, friction collapsing behind it) ending a release at a fixed slip of 0.15
   (as this guard first did) left the wheel behind the peak for good.  The
-  slip where ``mu`` was largest is remembered: for the rest of the stop the floor acts only below it, and a
-  release begins already at twice it (never later than ``slip_release``), and
-  the fallback holds at most 0.8 times it.
+  slip where ``mu`` was largest is remembered for ``peak_memory`` (the road may
+  change): the floor acts only below it, a release begins already at twice it
+  (never later than ``slip_release``), and the fallback holds at most 0.8
+  times it.
 * **Floor.** Outside a release, and while the slip is within ``slip_recover``
   (or within the slip of the peak the wheel has shown, if that is less),
   the torque is at least ``floor_friction`` times the front tyre's static load

@@ -23,6 +23,14 @@ def run_parallel(fn, jobs, workers):
     return results, time.time() - t0
 
 
+def labelled_controller(label: str, variants: dict):
+    """A controller by study label: ``variants[label]`` is ``(registered name,
+    settings)``; any other label is a registered name with its defaults."""
+    from .. import make_controller
+    name, settings = variants.get(label, (label, {}))
+    return make_controller(name, **settings)
+
+
 def table(header, rows) -> str:
     """A Markdown table."""
     out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]

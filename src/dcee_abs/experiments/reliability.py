@@ -19,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import make_controller, simulate
+from .. import simulate
 from ..faults import FaultySensors
 from ..sensors import SpeedSensors, ToothedWheelSensors
-from .common import run_parallel, table, write_lines
+from .common import labelled_controller, run_parallel, table, write_lines
 
 #: The faults of the matrix: the issue's examples, a 10 % bias on each signal,
 #: and the front wheel speed lost for good.
@@ -43,14 +43,13 @@ VARIANTS = {"dcee+told": ("dcee", {"model_actuator": True})}
 
 def _one(job):
     controller, road, seed, fault, actuator = job
-    name, settings = VARIANTS.get(controller, (controller, {}))
     if fault == NO_BODY_SPEED:
         sensors = SpeedSensors(body_speed=False)
     elif fault == TOOTHED:
         sensors = ToothedWheelSensors()
     else:
         sensors = None if fault is None else FaultySensors(SpeedSensors(), [fault])
-    r = simulate(make_controller(name, **settings), road, 20.0, seed=seed, sensors=sensors,
+    r = simulate(labelled_controller(controller, VARIANTS), road, 20.0, seed=seed, sensors=sensors,
                  actuator=actuator)
     m = r.metrics
     return {"stopped": m.stopped, "distance": m.stop_distance_m if m.stopped else None,

@@ -21,10 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import make_controller, simulate
+from .. import simulate
 from ..road import ICE, WORLD, parse_road
 from ..estimation.prior import WORLD_PRIOR
-from .common import run_parallel, table, write_lines
+from .common import labelled_controller, run_parallel, table, write_lines
 
 #: The ice surface of the changing roads (peak friction 0.1).
 ICE_TEXT = "12,1.5,0.1,0.5"
@@ -47,14 +47,12 @@ def roads(n_world: int, n_ice: int) -> list[tuple[str, str, float]]:
 VARIANTS = {"dcee+guard": ("dcee", {"guard": True}),
             "dcee+wide": ("dcee", {"wide_prior": True}),
             "dcee+wide+guard": ("dcee", {"wide_prior": True, "guard": True}),
-            "dcee@world": ("dcee", {"prior": WORLD_PRIOR}),
-            "dcee@world+guard": ("dcee", {"prior": WORLD_PRIOR, "guard": True})}
+            "dcee@world": ("dcee", {"prior": WORLD_PRIOR})}
 
 
 
 def _controller(label: str):
-    name, settings = VARIANTS.get(label, (label, {}))
-    return make_controller(name, **settings)
+    return labelled_controller(label, VARIANTS)
 
 
 def _one(job):

@@ -44,6 +44,11 @@ class IdealBrake:
         self.torque = float(command)
         return self.torque
 
+    def preview(self, command: float, periods: int = 1) -> float:
+        """The torque [N m] ``command``, held from now, gives in the ``periods``-th
+        period; the brake's state is left as it is."""
+        return float(command)
+
     def describe(self) -> str:
         return "ideal"
 
@@ -92,14 +97,26 @@ class HydraulicBrake:
 
     def apply(self, command: float) -> float:
         """The mean torque [N m] over this period for ``command`` [N m] (module doc)."""
-        q = self._queue                   # commands k - n - 1 ... k (n whole periods of dead time)
-        q.append(float(command))
-        x = (1.0 - self._fraction) * q[1] + self._fraction * q[0]   # delayed, period mean
-        y = self.torque
+        self._queue.append(float(command))
+        mean, self.torque = self._period(self._queue, self.torque)
+        return mean
+
+    def preview(self, command: float, periods: int = 1) -> float:
+        """The mean torque [N m] that ``command``, held from now, gives in the
+        ``periods``-th period; the brake's state is left as it is."""
+        queue, y, mean = deque(self._queue, maxlen=self._queue.maxlen), self.torque, 0.0
+        for _ in range(periods):
+            queue.append(float(command))
+            mean, y = self._period(queue, y)
+        return mean
+
+    def _period(self, queue, y: float) -> tuple[float, float]:
+        """``(mean torque over the period, lag state at its end)`` [N m]: ``queue`` holds
+        the commands k - n - 1 ... k (n whole periods of dead time), ``y`` the lag state."""
+        x = (1.0 - self._fraction) * queue[1] + self._fraction * queue[0]   # delayed, period mean
         target = x + (y - x) * self._decay               # exact lag over the period
         y_next = y + min(max(target - y, -self._step), self._step)
-        self.torque = y_next
-        return 0.5 * (y + y_next)
+        return 0.5 * (y + y_next), y_next
 
     def describe(self) -> str:
         return f"hydraulic:tau={self.tau:g},dead={self.dead:g},rate={self.rate:g}"
