@@ -32,6 +32,7 @@ import numpy as np
 from .control.base import ControlContext, Controller, Measurement
 from .env import DT, V_STOP, BrakingEnv, torque_value
 from .errors import InputError
+from .paper import SENSOR_NOISE_VARIANCE
 from .metrics import BrakingBound, RunMetrics, compute_metrics, estimator_metrics
 from .recording import SIGNAL_UNITS, Recorder
 from .sensors import SpeedSensors
@@ -158,9 +159,14 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
     env = BrakingEnv(road, v0, vehicle=vehicle, sensors=sensors, dt=dt, substep=substep,
                      v_stop=v_stop, t_max=t_max, actuator=actuator)
     y, _ = env.reset(seed=seed)
+    inner_sensors = getattr(env.sensors, "sensors", env.sensors)          # under any faults
+    wheel_sensor, _, no_body = _sensor_text(inner_sensors).partition(" + ")
     controller.reset(ControlContext(vehicle=env.vehicle, dt=env.dt, u_max=env.u_max,
                                     rng=env.streams.controller,
-                                    actuator=env.actuator.describe()))
+                                    actuator=env.actuator.describe(),
+                                    wheel_sensor=wheel_sensor, body_speed=not no_body,
+                                    noise_variance=tuple(float(v) for v in getattr(
+                                        inner_sensors, "variance", SENSOR_NOISE_VARIANCE))))
     inner = getattr(controller, "inner_estimator", None)
     if observer is not None and inner is not None:
         raise InputError(f"controller {_name(controller)!r} estimates on its own: "

@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 
+from dcee_abs.sensors import PAPER_NOISE_VARIANCE
+
 from dcee_abs.estimation import (RESAMPLERS, AdaptiveThreshold, DoubleCornerModel,
                                  GaussianKernelRegulariser, MetropolisHastingsMove,
                                  RegularizedParticleFilter, bandwidth, effective_sample_size,
@@ -295,6 +297,43 @@ def test_missing_measurements_are_skipped_and_counted():
     post = f.step(np.array([np.nan, 68.9, np.inf]), 0.0)
     assert f.diagnostics["missing"] == 1                  # partly usable: used
     assert np.all(np.isfinite(post.mean)) and np.all(np.isfinite(before))
+
+
+def test_innovation_gate_drops_a_spike_but_not_a_lasting_change():
+    """A reading 30 sigma off is left out and counted; the same offset for longer
+    than gate_run readings is the world changing, and is taken in."""
+    sd = np.sqrt(PAPER_NOISE_VARIANCE)
+    rng = np.random.default_rng(5)
+    f = RegularizedParticleFilter(VEH, 500, trigger=None)
+    y = np.array([20.0, 20.0 / VEH.R, 20.0 / VEH.R])
+    f.reset(y + rng.standard_normal(3) * sd, np.random.default_rng(1))
+    for _ in range(30):
+        f.step(y + rng.standard_normal(3) * sd, 0.0)
+    assert f.diagnostics["rejected"] == 0
+    spiked = y + rng.standard_normal(3) * sd
+    spiked[1] += 30 * sd[1]
+    before = f.posterior().mean.copy()
+    f.step(spiked, 0.0)
+    assert f.diagnostics["rejected"] == 1
+    assert abs(f.posterior().mean[1] - before[1]) < 3 * sd[1]      # not pulled by it
+    for k in range(6):                                          # a lasting offset
+        spiked = y + rng.standard_normal(3) * sd
+        spiked[1] += 30 * sd[1]
+        f.step(spiked, 0.0)
+    assert f.diagnostics["rejected"] == 3                       # gate_run = 3 in a row
+    no_gate = RegularizedParticleFilter(VEH, 500, trigger=None, gate=None)
+    no_gate.reset(y, np.random.default_rng(1))
+    no_gate.step(spiked, 0.0)
+    assert no_gate.diagnostics["rejected"] == 0
+    with pytest.raises(ValueError, match="gate"):
+        RegularizedParticleFilter(VEH, 500, gate=0.0)
+
+
+def test_widen_noise_scales_the_likelihood_variances():
+    f = RegularizedParticleFilter(VEH, 100)
+    f.widen_noise([1.0, 10.0, 0.5])
+    assert f.likelihood.variance == pytest.approx(
+        (PAPER_NOISE_VARIANCE[0], 10 * PAPER_NOISE_VARIANCE[1], PAPER_NOISE_VARIANCE[2]))
 
 
 def test_filter_is_deterministic_under_a_seed():

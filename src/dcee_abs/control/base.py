@@ -20,6 +20,7 @@ from typing import ClassVar, Mapping, Protocol, runtime_checkable
 
 import numpy as np
 
+from ..paper import SENSOR_NOISE_VARIANCE
 from ..road.surfaces import Surface
 from ..vehicle.params import VehicleParams
 
@@ -42,6 +43,15 @@ class ControlContext:
         The brake between the command and the wheel, in the text form of
         :func:`~dcee_abs.vehicle.actuator.parse_actuator` (``"ideal"`` by
         default); a controller may model it or ignore it.
+    wheel_sensor : str
+        The kind of wheel-speed sensor, as :func:`~dcee_abs.sensors.make_sensors`
+        takes it (``"gaussian"`` or ``"toothed:teeth=N"``): what the car's
+        designer knows of it (never of its faults).
+    noise_variance : tuple of 3 floats
+        The sensors' nominal noise variances of ``[U, omega_f, omega_r]``
+        [m^2/s^2, rad^2/s^2, rad^2/s^2] (their data sheet).
+    body_speed : bool
+        Whether the car has a body-speed sensor (production cars do not).
     """
 
     vehicle: VehicleParams
@@ -49,6 +59,9 @@ class ControlContext:
     u_max: float
     rng: np.random.Generator
     actuator: str = "ideal"
+    wheel_sensor: str = "gaussian"
+    noise_variance: tuple[float, float, float] = SENSOR_NOISE_VARIANCE
+    body_speed: bool = True
 
 
 @dataclass(frozen=True)

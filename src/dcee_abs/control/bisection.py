@@ -50,6 +50,7 @@ from typing import ClassVar
 
 from ..road.tyre import U_FLOOR
 from .base import ControlContext, Measurement
+from .fault_handling import FaultHandler, HandledSteps, fault_handler
 from .signals import LowPassFilter, SpeedConditioner
 from .slip_law import C_SLIP, slip_tracking_torque
 
@@ -58,7 +59,7 @@ from .slip_law import C_SLIP, slip_tracking_torque
 RESTART_MIN_SPEED = 3.0
 
 
-class BisectionController:
+class BisectionController(HandledSteps):
     """Bracketing search of the optimal slip with a reachability slip controller.
 
     Parameters
@@ -77,17 +78,22 @@ class BisectionController:
         Relative change of the friction estimate that restarts the search [-].
     c, eta, phi : float
         Slip controller: linear gain [1/s], reaching rate [1/s], boundary layer [-].
+    fault_handling : FaultHandler or bool
+        Sensor checks and the braking fallback between the sensors and this
+        controller (:class:`~dcee_abs.control.fault_handling.FaultHandler`; True,
+        the default: its defaults; False: the paper's controller alone).  On
+        clean sensors it changes nothing.
     """
 
     name: ClassVar[str] = "bisection"
     needs_truth: ClassVar[bool] = False
     diagnostic_fields: ClassVar[tuple[str, ...]] = ("kappa_ref", "a", "b", "mu_hat", "kappa_hat",
-                                                    "restarts")
+                                                    "restarts", *FaultHandler.fields)
 
     def __init__(self, bracket=(0.1, 0.2), tolerance: float = 0.001, delta: float = 0.02,
                  reach_tol: float = 0.01, settle: float = 0.010, average: float = 0.040,
                  restart_band: float = 0.20, c: float = C_SLIP, eta: float = 5.0,
-                 phi: float = 0.01) -> None:
+                 phi: float = 0.01, fault_handling: FaultHandler | bool = True) -> None:
         a, b = (float(x) for x in bracket)
         if not 0 < a < b < 1:
             raise ValueError(f"bracket {bracket!r} must satisfy 0 < a < b < 1")
@@ -96,6 +102,7 @@ class BisectionController:
         self.bracket, self.tolerance, self.delta = (a, b), tolerance, delta
         self.reach_tol, self.settle, self.average = reach_tol, settle, average
         self.restart_band, self.c, self.eta, self.phi = restart_band, c, eta, phi
+        self.faults = fault_handler(fault_handling)
         self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
 
     @property
@@ -105,6 +112,8 @@ class BisectionController:
     def reset(self, context: ControlContext) -> None:
         self._ctx = context
         self._sc = SpeedConditioner(context.vehicle, context.dt)
+        if self.faults is not None:
+            self.faults.reset(context)
         self._slow = LowPassFilter(2.0, context.dt)
         self._restarts = 0
         self._start_search()
@@ -130,7 +139,7 @@ class BisectionController:
     def _searching(self) -> bool:
         return self._b - self._a >= self.tolerance
 
-    def step(self, measurement: Measurement) -> float:
+    def _step(self, measurement: Measurement) -> float:
         sc = self._sc
         sc.update(measurement.y, measurement.u_prev)
         dt = self._ctx.dt

@@ -33,11 +33,12 @@ import math
 from typing import ClassVar
 
 from .base import ControlContext, Measurement
+from .fault_handling import FaultHandler, HandledSteps, fault_handler
 from .signals import LowPassFilter, SpeedConditioner
 from .slip_law import C_SLIP, slip_tracking_torque
 
 
-class CSPController:
+class CSPController(HandledSteps):
     """Sinusoidal-perturbation extremum seeking of the optimal slip.
 
     Parameters
@@ -57,15 +58,22 @@ class CSPController:
     start_after : float
         Adaptation starts after this time [s], so that the rise of the friction
         at the onset of braking is not read as a gradient.
+    fault_handling : FaultHandler or bool
+        Sensor checks and the braking fallback between the sensors and this
+        controller (:class:`~dcee_abs.control.fault_handling.FaultHandler`; True,
+        the default: its defaults; False: the paper's controller alone).  On
+        clean sensors it changes nothing.
     """
 
     name: ClassVar[str] = "csp"
     needs_truth: ClassVar[bool] = False
-    diagnostic_fields: ClassVar[tuple[str, ...]] = ("kappa_ref", "lam_hat", "mu_hat", "kappa_hat")
+    diagnostic_fields: ClassVar[tuple[str, ...]] = ("kappa_ref", "lam_hat", "mu_hat", "kappa_hat",
+                                                    *FaultHandler.fields)
 
     def __init__(self, amplitude: float = 0.02, frequency_hz: float = 5.0,
                  highpass_hz: float = 2.0, gain: float = 5.0, lam0: float = 0.1,
-                 c: float = C_SLIP, start_after: float = 0.1) -> None:
+                 c: float = C_SLIP, start_after: float = 0.1,
+                 fault_handling: FaultHandler | bool = True) -> None:
         for name, value in (("amplitude", amplitude), ("frequency_hz", frequency_hz),
                             ("highpass_hz", highpass_hz), ("gain", gain), ("c", c)):
             if not value > 0:
@@ -74,6 +82,7 @@ class CSPController:
             raise ValueError(f"lam0={lam0!r} must be in (0, 1)")
         self.amplitude, self.frequency_hz, self.highpass_hz = amplitude, frequency_hz, highpass_hz
         self.gain, self.lam0, self.c, self.start_after = gain, lam0, c, start_after
+        self.faults = fault_handler(fault_handling)
         self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
 
     @property
@@ -83,6 +92,8 @@ class CSPController:
     def reset(self, context: ControlContext) -> None:
         self._ctx = context
         self._sc = SpeedConditioner(context.vehicle, context.dt)
+        if self.faults is not None:
+            self.faults.reset(context)
         self._mean = LowPassFilter(self.highpass_hz, context.dt)
         self._lam = self.lam0
         # Phase lag from the slip reference to the friction estimate at the perturbation
@@ -92,7 +103,7 @@ class CSPController:
         self._phase = (math.atan(2 * math.pi * f / self.c)
                        + sum(math.atan(f / lp.cutoff_hz) for lp in (sc.lp_wf, sc.lp_dwf, sc.lp_mu)))
 
-    def step(self, measurement: Measurement) -> float:
+    def _step(self, measurement: Measurement) -> float:
         sc = self._sc
         sc.update(measurement.y, measurement.u_prev)
         t = measurement.t

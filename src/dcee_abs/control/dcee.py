@@ -41,6 +41,7 @@ from ..road._kernels import slip
 from ..vehicle.actuator import parse_actuator
 from ..road.tyre import U_FLOOR
 from . import _kernels as kernels
+from .fault_handling import NO_FAULT_RECORD, FaultHandler, fault_handler
 from .safety import LockGuard
 from .base import ControlContext, Measurement
 
@@ -118,13 +119,21 @@ class DCEEController:
         The safety layer between DCEE's choice and the brake
         (:class:`~dcee_abs.control.safety.LockGuard`; True: its defaults).  Off by
         default until the world campaign has measured it (``docs/robustness.md``).
+    fault_handling : FaultHandler, bool
+        Sensor checks and the braking fallback
+        (:class:`~dcee_abs.control.fault_handling.FaultHandler`; True, the
+        default: its defaults; False: none, the paper's controller).  On clean
+        sensors it changes nothing.
+    gate : float or None
+        The inner filter's innovation gate [standard deviations] (see
+        :class:`~dcee_abs.estimation.RegularizedParticleFilter`; None: off).
     """
 
     name: ClassVar[str] = "dcee"
     needs_truth: ClassVar[bool] = False
     diagnostic_fields: ClassVar[tuple[str, ...]] = (
         "tau", "F_bar", "F_star_bar", "P", "J", "D_est", "kappa_est", "n_eff", "resets",
-        *LockGuard.fields)
+        *LockGuard.fields, *FaultHandler.fields)
 
     def __init__(self, particles: int = 2000, actions=DEFAULT_ACTIONS, M: int = DCEE_M,
                  sigma_f: float = DCEE_SIGMA_F, cost: str = "squared", retrogressive: bool = True,
@@ -134,7 +143,8 @@ class DCEEController:
                  step_ratio_below: float = 1.0, prior: UniformPrior | None = None,
                  wide_prior: UniformPrior | bool | None = None,
                  model_actuator: bool = False,
-                 guard: LockGuard | bool | None = None) -> None:
+                 guard: LockGuard | bool | None = None,
+                 fault_handling: FaultHandler | bool = True, gate: float | None = 6.0) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
             raise ValueError(f"actions {actions!r} must be two or more finite increments")
@@ -174,6 +184,10 @@ class DCEEController:
         if guard is not None and guard is not False and not isinstance(guard, LockGuard):
             raise ValueError(f"guard {guard!r} must be a LockGuard, True or None")
         self.guard = guard or None
+        self.faults = fault_handler(fault_handling)
+        if gate is not None and not gate > 0:
+            raise ValueError(f"gate {gate!r} must be > 0 standard deviations or None")
+        self.gate = gate
         self.filter: RegularizedParticleFilter | None = None
         self._resampler = StratifiedResampler()
         self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
@@ -187,7 +201,9 @@ class DCEEController:
                 f"step_ratio={self.step_ratio:g} below {self.step_ratio_below:g} m/s"
                 + ("" if self.prior is None else f", prior {self.prior}")
                 + ("" if self.wide_prior is None else f", when lost {self.wide_prior}")
-                + (", guard off" if self.guard is None else f", guard {self.guard.slip_release:g}"))
+                + (", guard off" if self.guard is None else f", guard {self.guard.slip_release:g}")
+                + (", fault handling off" if self.faults is None else "")
+                + (", no gate" if self.gate is None else f", gate {self.gate:g} sigma"))
 
     @property
     def diagnostics(self):
@@ -200,7 +216,9 @@ class DCEEController:
                                                   self._ctx.vehicle.R, U_FLOOR)),
                           "n_eff": n_eff, "resets": resets,
                           **(self.guard.diagnostics if self.guard is not None
-                             else dict.fromkeys(LockGuard.fields, 0.0))}
+                             else dict.fromkeys(LockGuard.fields, 0.0)),
+                          **(self.faults.diagnostics if self.faults is not None
+                             else NO_FAULT_RECORD)}
         return self._diag
 
     @property
@@ -216,12 +234,14 @@ class DCEEController:
             model=DoubleCornerModel(context.vehicle, dt=context.dt, step_ratio=self.step_ratio,
                                     step_ratio_below=self.step_ratio_below),
             trigger=self.trigger if self.retrogressive else None, prior=self.prior,
-            wide_prior=self.wide_prior,
+            wide_prior=self.wide_prior, gate=self.gate,
             regulariser=GaussianKernelRegulariser(floor=self.roughening,
                                                   relative_floor=self.relative_roughening)
             if self.roughening or self.relative_roughening else None)
         if self.guard is not None:
             self.guard.reset(context)
+        if self.faults is not None:
+            self.faults.reset(context)
         self._brake = None
         if self.model_actuator:
             self._brake = parse_actuator(context.actuator)
@@ -229,6 +249,7 @@ class DCEEController:
             dead = getattr(self._brake, "dead", 0.0)
             self._arrival = int(np.ceil(dead / context.dt - 1e-9)) + 1   # periods to arrive
         self._applied = 0.0                  # the torque the wheel got, as far as it knows
+        self._noise_scale = np.ones(3)
         self._u = 0.0
         self._P: float | None = None
         self._gap_time = 0.0
@@ -237,8 +258,16 @@ class DCEEController:
     def step(self, measurement: Measurement) -> float:
         f = self.filter
         brake = self._brake
-        if measurement.k == 0:
-            post = f.reset(measurement.y, self._rng)
+        if self.faults is not None:
+            measurement = self.faults.check(measurement)
+            scale = self.faults.monitor.noise_scale
+            if not np.array_equal(scale, self._noise_scale):
+                f.widen_noise(scale)             # noisier sensors than the data sheet's
+                self._noise_scale = scale.copy()
+        if brake is not None and measurement.k > 0:
+            self._applied = brake.apply(measurement.u_prev)   # what the wheel got since
+        if measurement.k == 0 or (self.faults is not None and self.faults.monitor.recalibrated):
+            post = f.reset(measurement.y, self._rng)     # (a bias found: start again)
         else:
             applied = self._applied if brake is not None else measurement.u_prev
             post = f.step(measurement.y, applied, P=self._P)
@@ -258,8 +287,8 @@ class DCEEController:
             self._u = self.guard.apply(measurement, self._u)
             if self.guard.diagnostics["guard_releases"] > released:
                 f.request_widen()           # the believed peak was not there
-        if brake is not None:
-            self._applied = brake.apply(self._u)         # what the wheel gets this period
+        if self.faults is not None:
+            self._u = self.faults.command(self._u)
         self._watch_gap(measurement.t, float(F_bar[a]), float(F_star_bar[a]))
         # The diagnostics record is assembled when read, outside the control step.
         self._last = (float(u[a] - u_prev), float(F_bar[a]), float(F_star_bar[a]), self._P,

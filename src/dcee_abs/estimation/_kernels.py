@@ -572,6 +572,20 @@ def gaussian_log_likelihood(states, y, inv_var, out):
 
 
 @njit(**KERNEL)
+def component_innovations(values, weights, y, variance, z):
+    """Each measured component's innovation in standard deviations of its own
+    predictive spread: ``z_j = (y_j - E[x_j]) / sqrt(Var[x_j] + variance_j)`` over
+    the predicted states, the first three columns of ``values`` ``(n, 7)``;
+    NaN where ``y_j`` is not finite.  For the filter's innovation gate."""
+    mean, full = weighted_mean_cov(values, weights, 3)
+    for j in range(3):
+        if math.isfinite(y[j]):
+            z[j] = (y[j] - mean[j]) / math.sqrt(full[j, j] + variance[j])
+        else:
+            z[j] = np.nan
+
+
+@njit(**KERNEL)
 def normalised_innovation(values, weights, y, variance):
     """``nu^T (P_y + R)^-1 nu``, scaled to 3 components, over the finite entries of ``y``.
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 
+from dataclasses import replace
 from functools import cached_property
 
 import numpy as np
@@ -162,25 +163,44 @@ class RegularizedParticleFilter:
         first prior, and the filter looks for it where the world is
         (:data:`~dcee_abs.estimation.prior.WORLD_PRIOR`).  None (default): the
         monitor only watches.  Diagnostic ``widened`` (0/1).
+    gate : float or None
+        Innovation gate [standard deviations]: a measured component further
+        than ``gate`` from the particles' prediction, in units of its own
+        predictive spread (prediction spread and sensor noise together), is an
+        outlier and is left out of this update (a spike, a glitch); counted in
+        the diagnostic ``rejected``.  At most ``gate_run`` samples in a row of
+        one component are rejected: an innovation that persists is the world
+        changing (a new road, a wrong tyre), which the filter must take in, not
+        a glitch.  None: no gate.
+    gate_run : int
+        Longest run of rejected samples of one component [-].
     """
 
     name = "rpf"
     diagnostic_fields = ("n_eff", "K_o", "resampled", "acceptance", "P", "reset", "resets",
-                         "missing", "best_sigma", "lost", "widened")
+                         "missing", "best_sigma", "lost", "widened", "rejected")
 
     def __init__(self, vehicle: VehicleParams | None = None, n: int = 1000, *, dt: float = 1e-3,
                  model: DoubleCornerModel | None = None, prior: UniformPrior | None = None,
                  likelihood: GaussianLikelihood | None = None, resampler=None, threshold=None,
                  regulariser=None, move=None, trigger=DEFAULT_TRIGGER,
                  support: str = "prior", health: LostMonitor | None = None,
-                 wide_prior: UniformPrior | None = None) -> None:
+                 wide_prior: UniformPrior | None = None, gate: float | None = 6.0,
+                 gate_run: int = 3) -> None:
         check_particle_count(n)
+        if gate is not None and not gate > 0:
+            raise ValueError(f"gate {gate!r} must be > 0 standard deviations or None")
+        if isinstance(gate_run, bool) or int(gate_run) != gate_run or gate_run < 1:
+            raise ValueError(f"gate_run {gate_run!r} must be an integer >= 1")
+        self.gate = None if gate is None else float(gate)
+        self.gate_run = int(gate_run)
         vehicle = vehicle or VehicleParams()
         self.n = int(n)
         self.model = model or DoubleCornerModel(vehicle, dt=dt)
         self._R = getattr(getattr(self.model, "vehicle", None), "R", vehicle.R)   # wheel radius [m]
         self.prior = prior or UniformPrior()
         self.likelihood = likelihood or GaussianLikelihood()
+        self._sheet_variance = np.asarray(self.likelihood.variance, dtype=float)
         self.resampler = resampler or StratifiedResampler()
         self.threshold = threshold or AdaptiveThreshold()
         self.regulariser = (None if regulariser == "none"
@@ -232,6 +252,8 @@ class RegularizedParticleFilter:
         self._active_prior = self.prior
         self._widen = False
         self._missing = 0
+        self._rejected = 0
+        self._rejected_run = np.zeros(3, dtype=int)
         self.health.reset()
         if self.trigger is not None:
             self.trigger.reset()
@@ -255,6 +277,7 @@ class RegularizedParticleFilter:
         """
         ps = self.particles
         ps.values = self.model.predict(ps.values, u_prev, self._rng)
+        y = self._gated(np.asarray(y, dtype=float))
         if P is None and getattr(self.trigger, "needs_P", False):
             P = self.tracking_error_variance(ps.values, self._w)
         reset = self._reset_requested
@@ -291,6 +314,33 @@ class RegularizedParticleFilter:
         """
         self._widen = self.wide_prior is not None
 
+    def _gated(self, y: np.ndarray) -> np.ndarray:
+        """``y`` with its outlying components made missing (the innovation gate)."""
+        if self.gate is None:
+            return y
+        z = np.empty(3)
+        kernels.component_innovations(self.particles.values, self._w, y,
+                                      np.asarray(self.likelihood.variance, dtype=float), z)
+        out = y
+        for j in range(3):
+            if abs(z[j]) > self.gate and self._rejected_run[j] < self.gate_run:
+                if out is y:
+                    out = y.copy()
+                out[j] = np.nan
+                self._rejected_run[j] += 1
+                self._rejected += 1
+            elif abs(z[j]) <= self.gate:         # (false for NaN: a missing sample)
+                self._rejected_run[j] = 0
+        return out
+
+    def widen_noise(self, scale) -> None:
+        """Take the measurement noise variances as ``scale`` (3 factors >= 1) times the
+        likelihood's first ones, from the next step: the sensors are noisier than
+        their data sheet (a sensor monitor measured it)."""
+        scale = np.maximum(np.asarray(scale, dtype=float), 1.0)
+        self.likelihood = replace(self.likelihood, variance=tuple(
+            float(v) for v in self._sheet_variance * scale))
+
     def tracking_error_variance(self, values: np.ndarray, weights: np.ndarray) -> float:
         """Weighted ``Var(F - F*)`` of the particles' front force and peak [N^2]."""
         F, F_star = self.model.braking_force_and_peak(values)
@@ -324,7 +374,8 @@ class RegularizedParticleFilter:
                       "reset": float(reset), "resets": float(self._resets),
                       "missing": float(self._missing),
                       "best_sigma": self.health.best_sigma, "lost": float(self.health.lost),
-                      "widened": float(self._active_prior is not self.prior)}
+                      "widened": float(self._active_prior is not self.prior),
+                      "rejected": float(self._rejected)}
         return post
 
     def _mean_D(self, w: np.ndarray) -> float:

@@ -5,7 +5,10 @@ report):
 
 * DCEE, CSP, Bisection and the oracle from 20 m/s on dry, wet and snow;
 * DCEE on dry to wet at 0.5 s, with and without retrogressive resampling;
-* DCEE from 10 to 100 mph on dry (seed 0).
+* DCEE from 10 to 100 mph on dry (seed 0);
+* a short fault matrix: DCEE on dry (seed 0) with the hydraulic brake, toothed
+  wheel sensors and four sensor faults (``experiments/reliability.py`` has
+  the whole matrix); not in the quick version.
 
 Writes into ``--out`` (default ``reproduce/``): one PNG and one SVG per figure,
 ``table.md`` (the paper's headline numbers beside ours, mean and spread over
@@ -31,7 +34,7 @@ from ..paper import RESULTS
 from ..road import parse_road
 from ..io import atomic_path, save_figure
 from ..metrics import STATE_ERROR_STEP, friction_tracking_error
-from . import figures
+from . import figures, reliability
 from .common import run_parallel, table
 
 MPH = 0.44704
@@ -49,9 +52,11 @@ class Plan:
     t_switch: float
     sweep_mph: tuple[int, ...]
 
+    faults: bool = False
+
     @classmethod
     def full(cls, seeds: int = 3) -> "Plan":
-        return cls(seeds, 20.0, 0.5, tuple(range(10, 101, 10)))
+        return cls(seeds, 20.0, 0.5, tuple(range(10, 101, 10)), faults=True)
 
     @classmethod
     def quick(cls) -> "Plan":
@@ -59,6 +64,8 @@ class Plan:
 
 
 def _run(job):
+    if job[0] == "faults":
+        return reliability.run_one(job[1])
     kind, controller, road, v0, seed, settings = job
     return simulate(make_controller(controller, **settings), parse_road(road), v0, seed=seed)
 
@@ -74,6 +81,8 @@ def _jobs(plan: Plan):
                          {"retrogressive": retro}))
     for mph in plan.sweep_mph:
         jobs.append(("sweep", "dcee", "dry", mph * MPH, 0, {}))
+    if plan.faults:
+        jobs += [("faults", j) for j in reliability.short_jobs()]
     return jobs
 
 
@@ -190,7 +199,9 @@ def reproduce(out: Path, plan: Plan, workers: int, log=print) -> list[Path]:
     jobs = _jobs(plan)
     log(f"reproduce: {len(jobs)} runs on {workers} worker(s)")
     t0 = time.time()
-    runs, wall = run_parallel(_run, jobs, workers)
+    results, wall = run_parallel(_run, jobs, workers)
+    runs = [(j, r) for j, r in results if j[0] != "faults"]
+    faults = {j[1]: r for j, r in results if j[0] == "faults"}
     log(f"reproduce: runs done in {wall:.0f} s; drawing")
     written = []
     figs = make_figures(runs, plan)
@@ -200,6 +211,11 @@ def reproduce(out: Path, plan: Plan, workers: int, log=print) -> list[Path]:
             written.append(out / f"{stem}.{ext}")
         plt.close(fig)
     tab, numbers = build_table(runs, plan)
+    if faults:
+        tab += ("\nSensor faults and a real brake (DCEE with its fault handling, dry, "
+                "20 m/s, seed 0; the whole matrix: `docs/reliability.md`):\n\n"
+                + "\n".join(reliability.short_matrix(faults)) + "\n")
+        numbers["faults"] = [{"job": list(j), **r} for j, r in faults.items()]
     header = (f"# dcee-abs reproduce\n\n{len(jobs)} runs, seeds 0..{plan.seeds - 1}, "
               f"main speed {plan.v0:g} m/s, {wall:.0f} s of simulation on {workers} worker(s)"
               f"{' (quick version)' if plan.seeds == 1 and plan.v0 != 20.0 else ''}.\n")

@@ -1,0 +1,480 @@
+"""Fault handling between the sensors and a controller: check, declare, keep braking.
+
+A production ABS watches its own sensors: it rejects a reading no wheel can
+produce, declares a sensor failed when its readings stop making sense, warns,
+and then brakes plainly rather than leave the car without brakes (SPEC 12).
+:class:`FaultHandler` does that for any controller, in two calls per period:
+:meth:`FaultHandler.check` takes the raw measurement and returns it with the
+readings it does not trust made missing (NaN), and :meth:`FaultHandler.command`
+takes the controller's torque and returns the torque to send.
+
+**Checks** (:class:`SensorMonitor`), on ``[U, omega_f, omega_r]``:
+
+* *missing*: NaN for ``missing_time``; declared while it lasts, cleared when
+  readings return;
+* *stuck*: the very same reading for ``stuck_time``; a Gaussian sensor never
+  repeats itself to the last bit, so a repeated reading is dropped at once
+  (a toothed ring's reading is held between edges, so its wheel signals are
+  not checked this way); latched;
+* *outlier*: a reading further from the last accepted one than ``outlier_sigma``
+  noise deviations plus what the car can do in between (deceleration of
+  ``max_deceleration``, wheel acceleration of brake torque and peak friction
+  over the wheel's inertia) is dropped and counted; ``missing_time`` of them in
+  a row declares the signal *implausible* (latched);
+* *start vote*: the car starts rolling freely, so ``U``, ``omega_f R`` and
+  ``omega_r R`` agree at the first reading, and ``U`` and ``omega_r R`` over the
+  first ``vote_samples`` (the rear wheels roll freely all along); one that
+  differs from both others (by ``vote_sigma`` standard deviations of the
+  averages and ``vote_rel`` of the speed) while they agree is *biased*; it is
+  corrected by the ratio found (as an ECU calibrates its wheel radii), counts
+  as declared, and :attr:`SensorMonitor.recalibrated` tells the controller
+  that what it has seen so far was wrong;
+* *noise*: a signal's noise variance, from its second differences, above
+  ``noise_ratio`` times the data sheet's makes it *noisy*; it is still used,
+  with :attr:`SensorMonitor.noise_scale` (for the filter's likelihood);
+* *disagreement*: the rear wheels roll freely under front braking, so ``U``
+  and ``omega_r R`` agree, and a braked front wheel is never faster than the
+  body.  Their differences are averaged (``agree_tau``); ``U`` against
+  ``omega_r R`` beyond ``agree_tol`` (or ``agree_rel`` of the speed) for
+  ``agree_time`` declares the pair failed, or only one of them: the lower if
+  the front wheel is faster than it (the front wheel is never faster than the
+  body), or the one whose readings have just changed step (a bias that began);
+  ``omega_f R`` faster than both declares the front wheel *implausible*.
+
+A declared signal is made missing for the controller (the lower layers handle
+missing readings: the filter predicts, a car without body speed takes it from
+the rear wheels).  **Fallback**: when the front wheel speed, or every body-speed
+reading (``U`` and ``omega_r``), is declared failed the controller can no
+longer see slip, and the handler sends its own torque: ``fallback_fraction``
+of the mean torque of the last ``memory`` seconds, and never less than the
+torque of ``floor_friction``.  An ABS works about the peak of the curve, so
+its mean torque is about the peak force times the radius (the wheel's own
+acceleration averages out), and a torque below the peak holds the wheel on
+the stable side of the curve.  (The friction the wheels show from their
+acceleration, which the baselines use, was tried first: its largest value in
+half a second was 0.54 on snow, peak 0.30, under DCEE's torque steps, and the
+wheel locked.)  The controller keeps running on what is left,
+so it takes over again when a missing signal returns.
+
+Its record (:attr:`FaultHandler.fields`): ``fault_U``, ``fault_omega_f``,
+``fault_omega_r`` (codes of :data:`STATUS`), ``fault_declared`` (0/1, any
+signal declared), ``fallback`` (0/1) and ``outliers`` (a running count).
+Front-only braking is assumed (the rear wheels roll freely).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..vehicle._kernels import force_with_load_transfer
+from .base import ControlContext, Measurement
+
+#: Status of a signal and its code in the diagnostics.
+STATUS = {"ok": 0.0, "missing": 1.0, "stuck": 2.0, "implausible": 3.0, "disagree": 4.0,
+          "biased": 5.0, "noisy": 6.0, "absent": 7.0}
+#: Statuses for which the reading is not used ("absent": the car has no such sensor,
+#: which is not a fault).
+UNUSABLE = ("missing", "stuck", "implausible", "disagree", "absent")
+SIGNALS = ("U", "omega_f", "omega_r")
+
+
+@dataclass
+class SensorMonitor:
+    """Plausibility checks on ``[U, omega_f, omega_r]`` (module doc).
+
+    Parameters
+    ----------
+    missing_time : float
+        Missing (or rejected) for this long declares a signal [s].
+    stuck_time : float
+        The same reading for this long declares it stuck [s].
+    outlier_sigma : float
+        Jump from the last accepted reading that is an outlier, in noise
+        standard deviations (beyond what the car can do in between) [-].
+    max_deceleration : float
+        Largest body deceleration the car can have [m/s^2] (1.6 g of the
+        world's best road, with margin).
+    vote_samples : int
+        Readings of the start vote [-].
+    vote_sigma, vote_rel : float
+        Disagreement in the vote that declares a bias: standard deviations of
+        the averaged difference [-], plus a fraction of the speed [-].
+    agree_tol, agree_rel, agree_tau, agree_time : float
+        Disagreement of the averaged differences [m/s] or fraction of the speed
+        [-], whichever larger; the averaging time constant [s]; how long it
+        must last [s].
+    min_speed : float
+        Body speed below which no new disagreement is declared [m/s].
+    step_window, step_sigma : float
+        When ``U`` and ``omega_r R`` disagree, the one of them that shows a step
+        (line plus step fitted over ``step_window`` [s], the step above
+        ``step_sigma`` standard errors [-], the other's below half of it) is
+        the one declared; without such evidence, both.
+    noise_ratio, noise_window : float
+        A signal whose noise variance, estimated from its second differences
+        (``y_k - 2 y_{k-1} + y_{k-2}`` has variance 6 sigma^2; their median
+        square over ``noise_window`` [s]), exceeds ``noise_ratio`` times the
+        data sheet's for ``agree_time`` is *noisy*: still used, and
+        :attr:`noise_scale` says by how much its variance is larger (the
+        filter widens its likelihood).
+    """
+
+    missing_time: float = 0.03
+    stuck_time: float = 0.02
+    outlier_sigma: float = 6.0
+    max_deceleration: float = 25.0
+    vote_samples: int = 10
+    vote_sigma: float = 5.0
+    vote_rel: float = 0.01
+    agree_tol: float = 0.4
+    agree_rel: float = 0.03
+    agree_tau: float = 0.03
+    agree_time: float = 0.05
+    min_speed: float = 2.0
+    noise_ratio: float = 4.0
+    noise_window: float = 0.05
+    step_window: float = 0.2
+    step_sigma: float = 6.0
+    outliers: int = field(default=0, init=False)
+
+    def __post_init__(self):
+        positive = ("missing_time", "stuck_time", "outlier_sigma", "max_deceleration",
+                    "vote_sigma", "agree_tol", "agree_tau", "agree_time")
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name}={getattr(self, name)!r} must be > 0")
+        if int(self.vote_samples) != self.vote_samples or self.vote_samples < 1:
+            raise ValueError(f"vote_samples={self.vote_samples!r} must be an integer >= 1")
+
+    def reset(self, context: ControlContext) -> None:
+        v = context.vehicle
+        self._dt = context.dt
+        self._R = v.R
+        self._sigma = np.sqrt(np.asarray(context.noise_variance, dtype=float))
+        # What a signal can do in one second: the body's deceleration, and a wheel
+        # driven by full brake torque plus the peak force of the best road (1.6)
+        # under the front load of that deceleration.
+        Fz = v.m * v.g * (v.lever_front + 1.6 * v.h) / (2.0 * v.L)
+        wheel = (context.u_max + v.R * 1.6 * Fz) / v.I_w
+        self._rate = np.array([self.max_deceleration, wheel, self.max_deceleration / v.R])
+        self._held = context.wheel_sensor.startswith("toothed")
+        self.status = ["ok" if context.body_speed else "absent", "ok", "ok"]
+        self.scale = np.ones(3)
+        self.outliers = 0
+        self._last = np.full(3, np.nan)          # last accepted raw reading
+        self._t_last = np.zeros(3)
+        self._prev = np.full(3, np.nan)          # last raw reading
+        self._same = np.zeros(3)                 # time the raw reading has not changed [s]
+        self._absent = np.zeros(3)               # time missing or rejected in a row [s]
+        self._vote = []
+        self._hist = np.full((2, 3), np.nan)     # the two accepted readings before
+        self._d2 = [deque(maxlen=max(int(round(self.noise_window / context.dt)), 10))
+                    for _ in range(3)]           # squared second differences
+        self._count = np.zeros(3, dtype=int)
+        self._noisy_for = np.zeros(3)
+        self.noise_scale = np.ones(3)
+        self._diff = None                        # averaged U - wr R, wf R - U, wf R - wr R
+        self._disagree_for = np.zeros(3)
+        self._body = deque(maxlen=max(int(round(self.step_window / context.dt)), 20))
+        self.declared_at = math.inf
+        self.recalibrated = False
+
+    def usable(self, i: int) -> bool:
+        """Whether signal ``i`` (0 U, 1 omega_f, 2 omega_r) is used now."""
+        return self.status[i] not in UNUSABLE
+
+    def check(self, t: float, y) -> np.ndarray:
+        """The measurement with untrusted readings made NaN and biased ones corrected."""
+        dt = self._dt
+        self.recalibrated = False
+        raw = np.asarray(y, dtype=float)
+        out = raw.copy()
+        for i in range(3):
+            x = raw[i]
+            if self.status[i] in ("stuck", "implausible", "disagree", "absent"):
+                out[i] = np.nan                  # latched
+                continue
+            if not math.isfinite(x):
+                self._absent[i] += dt
+                self._same[i] = 0.0
+                self._prev[i] = np.nan
+                if self._absent[i] >= self.missing_time - 1e-12:
+                    self._declare(i, "missing", t)
+                continue
+            if self.status[i] == "missing":
+                self.status[i] = "ok" if self.scale[i] == 1.0 else "biased"
+            checked = not (self._held and i > 0)
+            self._same[i] = self._same[i] + dt if x == self._prev[i] else 0.0
+            self._prev[i] = x
+            if checked and self._same[i] > 0.0:     # a noisy reading never repeats itself
+                if self._same[i] >= self.stuck_time - 1e-12:
+                    self._declare(i, "stuck", t)
+                out[i] = np.nan
+                continue
+            if checked and math.isfinite(self._last[i]):
+                reach = (self.outlier_sigma * math.sqrt(2.0 * self.noise_scale[i]) * self._sigma[i]
+                         + self._rate[i] * (t - self._t_last[i]))
+                if abs(x - self._last[i]) > reach:
+                    self.outliers += 1
+                    self._absent[i] += dt
+                    out[i] = np.nan
+                    if self._absent[i] >= self.missing_time - 1e-12:
+                        self._declare(i, "implausible", t)
+                    continue
+            self._absent[i] = 0.0
+            self._last[i], self._t_last[i] = x, t
+            if checked:
+                self._watch_noise(i, x, t)
+            out[i] = x * self.scale[i]
+        if len(self._vote) < self.vote_samples:
+            self._vote.append(out.copy())
+            if len(self._vote) == self.vote_samples:
+                self._start_vote(t, out)
+        else:
+            self._watch_agreement(t, out)
+        return out
+
+    def _watch_noise(self, i: int, x: float, t: float) -> None:
+        """The noise variance from second differences: their median square over the
+        last ``noise_window`` (a median, so that the wheel's own jolts, a brake
+        torque step, do not count as noise), every tenth reading."""
+        h = self._hist
+        if np.isfinite(h[:, i]).all():
+            d2 = x - 2.0 * h[1, i] + h[0, i]
+            q = self._d2[i]
+            q.append(d2 * d2)
+            self._count[i] += 1
+            if len(q) == q.maxlen and self._count[i] % 10 == 0:
+                # median of chi^2(1) is 0.455: var(d2) = 6 sigma^2
+                ratio = float(np.median(q)) / (0.455 * 6.0 * max(self._sigma[i] ** 2, 1e-12))
+                self._noisy_for[i] = self._noisy_for[i] + 10 * self._dt \
+                    if ratio > self.noise_ratio else 0.0
+                if self._noisy_for[i] >= self.agree_time - 1e-12 and self.status[i] == "ok":
+                    self._declare(i, "noisy", t)
+                    self.noise_scale[i] = ratio
+        h[0, i], h[1, i] = h[1, i], x
+
+    def _which_jumped(self) -> int | None:
+        """Of ``U`` and ``omega_r``, the one whose recent readings show a step.
+
+        Each is fitted over the last ``step_window`` seconds by a line plus a
+        step at the best place; the step in standard errors is its evidence.
+        One above ``step_sigma`` with the other below half of it is the one
+        that jumped (a bias that began now); else None.
+        """
+        body = np.array(self._body, dtype=float)
+        if body.shape[0] < 20:
+            return None
+        t = np.arange(body.shape[0]) * self._dt
+        sd = (self._sigma[0], self._sigma[2] * self._R)
+        evidence = [_step_evidence(t, body[:, j], sd[j]) for j in range(2)]
+        for j, other in ((0, 1), (1, 0)):
+            if evidence[j] > self.step_sigma and evidence[other] < 0.5 * self.step_sigma:
+                return 0 if j == 0 else 2
+        return None
+
+    def _declare(self, i: int, status: str, t: float) -> None:
+        if self.status[i] != status:
+            self.status[i] = status
+            self.declared_at = min(self.declared_at, t)
+
+    def _start_vote(self, t: float, out: np.ndarray) -> None:
+        """The free-rolling start: the odd one of three agreeing speeds is biased.
+
+        ``U`` and ``omega_r R`` roll freely all through the stop and are averaged
+        over the vote; the front wheel rolls freely only at the very first
+        reading, before any torque, so it votes with that one.
+        """
+        R = self._R
+        v = np.array(self._vote)
+        if not np.isfinite(v).any(axis=0).all():       # a signal never read: no vote
+            return
+        U, wr = np.nanmean(v[:, 0]), np.nanmean(v[:, 2]) * R          # [m/s]
+        wf = v[0, 1] * R
+        if not (np.isfinite([U, wr, wf]).all() and min(U, wr, wf) > self.min_speed):
+            return
+        n = len(self._vote)
+        sd = self._sigma * np.array([1.0 / math.sqrt(n), R, R / math.sqrt(n)])   # [m/s]
+        speeds = np.array([U, wf, wr])
+
+        def apart(a, b):
+            tol = (self.vote_sigma * math.hypot(sd[a], sd[b])
+                   + self.vote_rel * max(speeds[a], speeds[b]))
+            return abs(speeds[a] - speeds[b]) > tol
+
+        for odd in range(3):
+            a, b = [j for j in range(3) if j != odd]
+            if apart(odd, a) and apart(odd, b) and not apart(a, b):
+                wa, wb = sd[a] ** -2, sd[b] ** -2            # the better reference counts more
+                self.scale[odd] = (wa * speeds[a] + wb * speeds[b]) / (wa + wb) / speeds[odd]
+                self._declare(odd, "biased", t)
+                out[odd] *= self.scale[odd]
+                self._last[odd] = np.nan                 # the outlier test restarts
+                self.recalibrated = True
+                break
+
+    def _watch_agreement(self, t: float, y: np.ndarray) -> None:
+        """Averaged differences of the body speeds and the front wheel (module doc)."""
+        R = self._R
+        U, wf, wr = y[0], y[1] * R, y[2] * R
+        self._body.append((U, wr))
+        d = np.array([U - wr, wf - U, wf - wr])
+        if self._diff is None:
+            self._diff = np.where(np.isfinite(d), d, 0.0)
+        a = 1.0 - math.exp(-self._dt / self.agree_tau)
+        ok = np.isfinite(d)
+        self._diff[ok] += a * (d[ok] - self._diff[ok])
+        self._disagree_for[~ok] = 0.0
+        speed = np.nanmax([U, wr]) if np.isfinite([U, wr]).any() else math.nan
+        if not speed > self.min_speed:
+            self._disagree_for[:] = 0.0
+            return
+        tol = max(self.agree_tol, self.agree_rel * speed)
+        # Pair 0: U against wr R (either sign); pairs 1, 2: the front wheel faster.
+        far = np.array([abs(self._diff[0]) > tol, self._diff[1] > tol, self._diff[2] > tol]) & ok
+        self._disagree_for = np.where(far, self._disagree_for + self._dt, 0.0)
+        due = self._disagree_for >= self.agree_time - 1e-12
+        if due[0]:
+            low = 2 if self._diff[0] > 0 else 0          # the slower of U and wr R
+            jumped = self._which_jumped()
+            if (self._diff[2] if low == 2 else self._diff[1]) > tol:
+                self._declare(low, "disagree", t)        # the front wheel outran it
+            elif jumped is not None:
+                self._declare(jumped, "disagree", t)     # it changed step, the other did not
+            else:
+                self._declare(0, "disagree", t)
+                self._declare(2, "disagree", t)
+        elif due[1] and due[2]:
+            self._declare(1, "implausible", t)
+
+
+def _step_evidence(t: np.ndarray, y: np.ndarray, sd: float) -> float:
+    """Largest step in ``y`` (over a line in ``t``) in standard errors, noise ``sd``."""
+    ok = np.isfinite(y)
+    t, y = t[ok], y[ok]
+    n = t.size
+    if n < 20:
+        return 0.0
+    best = 0.0
+    for c in range(10, n - 5, 2):                 # a step at sample c
+        X = np.column_stack([np.ones(n), t, (np.arange(n) >= c).astype(float)])
+        coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+        se = sd * math.sqrt(np.linalg.inv(X.T @ X)[2, 2])
+        best = max(best, abs(coef[2]) / se)
+    return best
+
+
+#: The handler's record when a controller runs without one.
+NO_FAULT_RECORD = dict.fromkeys(("fault_U", "fault_omega_f", "fault_omega_r", "fault_declared",
+                                 "fallback", "outliers"), 0.0)
+
+
+@dataclass
+class FaultHandler:
+    """Sensor checks and the braking fallback for any controller (module doc).
+
+    Parameters
+    ----------
+    monitor : SensorMonitor, optional
+        The checks (default: its defaults).
+    fallback_fraction : float
+        Share of the mean brake torque of the last ``memory`` seconds that the
+        fallback brakes with [-].
+    memory : float
+        How far back that mean goes [s].
+    floor_friction : float
+        The fallback brakes at least at this friction [-] (SPEC 11's lowest peak).
+    """
+
+    monitor: SensorMonitor = field(default_factory=SensorMonitor)
+    fallback_fraction: float = 0.85
+    memory: float = 0.5
+    floor_friction: float = 0.05
+    diagnostics: dict = field(default_factory=dict, init=False)
+
+    fields = tuple(NO_FAULT_RECORD)
+
+    def __post_init__(self):
+        if not 0 < self.fallback_fraction <= 1:
+            raise ValueError(f"fallback_fraction {self.fallback_fraction!r} must be in (0, 1]")
+        if not (self.memory > 0 and self.floor_friction >= 0):
+            raise ValueError("memory > 0 s and floor_friction >= 0 needed")
+
+    def reset(self, context: ControlContext) -> None:
+        self._ctx = context
+        self.monitor.reset(context)
+        self._torques = deque(maxlen=max(int(round(self.memory / context.dt)), 1))
+        self._sum = 0.0                          # of the torques in the deque [N m]
+        self._fallback_u = None
+        self._blind = False
+        self.diagnostics = dict.fromkeys(self.fields, 0.0)
+
+    def check(self, measurement: Measurement) -> Measurement:
+        """The measurement the controller should see."""
+        m = self.monitor
+        y = m.check(measurement.t, measurement.y)
+        self._blind = not m.usable(1) or not (m.usable(0) or m.usable(2))
+        if not self._blind:
+            q = self._torques
+            if len(q) == q.maxlen:
+                self._sum -= q[0]
+            q.append(measurement.u_prev)
+            self._sum += measurement.u_prev
+            self._fallback_u = None
+        return replace(measurement, y=y)
+
+    def command(self, proposed: float) -> float:
+        """The torque to send [N m] given the controller's ``proposed`` one."""
+        m = self.monitor
+        u = proposed
+        if self._blind:
+            if self._fallback_u is None:
+                shown = self._sum / len(self._torques) if self._torques else 0.0
+                self._fallback_u = max(self.fallback_fraction * shown,
+                                       self.torque_at(self.floor_friction))
+            u = self._fallback_u
+        self.diagnostics = {"fault_U": STATUS[m.status[0]], "fault_omega_f": STATUS[m.status[1]],
+                            "fault_omega_r": STATUS[m.status[2]],
+                            "fault_declared": float(any(s not in ("ok", "absent")
+                                                        for s in m.status)),
+                            "fallback": float(self._blind), "outliers": float(m.outliers)}
+        return u
+
+    def torque_at(self, mu: float) -> float:
+        """Torque per front wheel [N m] that brakes at friction ``mu`` on the front
+        tyres, with the load transfer that braking gives."""
+        v = self._ctx.vehicle
+        F_X = force_with_load_transfer(-mu, 0.0, v.m * v.g, v.lever_front, v.lever_rear,
+                                       v.L, v.h)           # total, negative braking [N]
+        return float(min(-0.5 * F_X * v.R, self._ctx.u_max))
+
+
+def fault_handler(option) -> FaultHandler | None:
+    """A controller's ``fault_handling`` option as a handler: True (its defaults),
+    False or None (none), or a :class:`FaultHandler` of one's own."""
+    if option is True:
+        return FaultHandler()
+    if option is None or option is False:
+        return None
+    if not isinstance(option, FaultHandler):
+        raise ValueError(f"fault_handling {option!r} must be a FaultHandler or a bool")
+    return option
+
+
+class HandledSteps:
+    """For a controller whose own step is ``_step``: ``step`` runs it behind its
+    ``faults`` handler (or alone when that is None) and adds the handler's record
+    to ``_diag``."""
+
+    def step(self, measurement: Measurement) -> float:
+        if self.faults is None:
+            u = self._step(measurement)
+            self._diag.update(NO_FAULT_RECORD)
+            return u
+        u = self.faults.command(self._step(self.faults.check(measurement)))
+        self._diag.update(self.faults.diagnostics)
+        return u
