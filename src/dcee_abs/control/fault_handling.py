@@ -13,9 +13,13 @@ takes the controller's torque and returns the torque to send.
 * *missing*: NaN for ``missing_time``; declared while it lasts, cleared when
   readings return;
 * *stuck*: the very same reading for ``stuck_time``; a Gaussian sensor never
-  repeats itself to the last bit, so a repeated reading is dropped at once
-  (a toothed ring's reading is held between edges, so its wheel signals are
-  not checked this way); latched;
+  repeats itself to the last bit, so a repeated reading is dropped at once;
+  latched.  A toothed ring's reading is held between edges, so its wheel
+  signals pass through these checks and the outlier test unchanged.  (Tried
+  by hand, DCEE over the bound on dry / wet / snow, seed 0: passing the held
+  readings 1.23 / 1.18 / 1.03; dropping the repeats 1.31 / 1.06 / 1.04; also
+  passing one tooth over the time since the last edge when that is below the
+  held reading 1.33 / 1.28 / 1.07.  The ring wants its own model in the filter.)
 * *outlier*: a reading further from the last accepted one than ``outlier_sigma``
   noise deviations plus what the car can do in between (deceleration of
   ``max_deceleration``, wheel acceleration of brake torque and peak friction
@@ -66,7 +70,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -79,6 +83,8 @@ STATUS = {"ok": 0.0, "missing": 1.0, "stuck": 2.0, "implausible": 3.0, "disagree
 #: Statuses for which the reading is not used ("absent": the car has no such sensor,
 #: which is not a fault).
 UNUSABLE = ("missing", "stuck", "implausible", "disagree", "absent")
+#: Statuses that stay to the end of the run.
+LATCHED = ("stuck", "implausible", "disagree", "absent")
 SIGNALS = ("U", "omega_f", "omega_r")
 
 
@@ -154,34 +160,37 @@ class SensorMonitor:
         v = context.vehicle
         self._dt = context.dt
         self._R = v.R
-        self._sigma = np.sqrt(np.asarray(context.noise_variance, dtype=float))
+        self._sigma = [math.sqrt(float(x)) for x in context.noise_variance]
         # What a signal can do in one second: the body's deceleration, and a wheel
         # driven by full brake torque plus the peak force of the best road (1.6)
         # under the front load of that deceleration.
         Fz = v.m * v.g * (v.lever_front + 1.6 * v.h) / (2.0 * v.L)
         wheel = (context.u_max + v.R * 1.6 * Fz) / v.I_w
-        self._rate = np.array([self.max_deceleration, wheel, self.max_deceleration / v.R])
-        self._held = context.wheel_sensor.startswith("toothed")
+        self._rate = [self.max_deceleration, wheel, self.max_deceleration / v.R]
+        wheels = not context.wheel_sensor.startswith("toothed")   # a ring's reading holds
+        self._checked = [True, wheels, wheels]
         self.status = ["ok" if context.body_speed else "absent", "ok", "ok"]
-        self.scale = np.ones(3)
+        self.scale = [1.0, 1.0, 1.0]
+        self.noise_scale = np.ones(3)
         self.outliers = 0
-        self._last = np.full(3, np.nan)          # last accepted raw reading
-        self._t_last = np.zeros(3)
-        self._prev = np.full(3, np.nan)          # last raw reading
-        self._same = np.zeros(3)                 # time the raw reading has not changed [s]
-        self._absent = np.zeros(3)               # time missing or rejected in a row [s]
+        nan = math.nan
+        self._last = [nan, nan, nan]             # last accepted raw reading
+        self._t_last = [0.0, 0.0, 0.0]
+        self._prev = [nan, nan, nan]             # last raw reading
+        self._same = [0.0, 0.0, 0.0]             # time the raw reading has not changed [s]
+        self._absent = [0.0, 0.0, 0.0]           # time missing or rejected in a row [s]
         self._vote = []
-        self._hist = np.full((2, 3), np.nan)     # the two accepted readings before
+        self._hist = [[nan, nan], [nan, nan], [nan, nan]]   # two accepted readings before
         self._d2 = [deque(maxlen=max(int(round(self.noise_window / context.dt)), 10))
                     for _ in range(3)]           # squared second differences
-        self._count = np.zeros(3, dtype=int)
-        self._noisy_for = np.zeros(3)
-        self.noise_scale = np.ones(3)
+        self._noisy_for = [0.0, 0.0, 0.0]
         self._diff = None                        # averaged U - wr R, wf R - U, wf R - wr R
-        self._disagree_for = np.zeros(3)
+        self._disagree_for = [0.0, 0.0, 0.0]
+        self._agree_gain = 1.0 - math.exp(-self._dt / self.agree_tau)
         self._body = deque(maxlen=max(int(round(self.step_window / context.dt)), 20))
         self.declared_at = math.inf
         self.recalibrated = False
+        self._k = 0                              # readings taken
 
     def usable(self, i: int) -> bool:
         """Whether signal ``i`` (0 U, 1 omega_f, 2 omega_r) is used now."""
@@ -189,74 +198,153 @@ class SensorMonitor:
 
     def check(self, t: float, y) -> np.ndarray:
         """The measurement with untrusted readings made NaN and biased ones corrected."""
-        dt = self._dt
+        dt, eps, nan = self._dt, 1e-12, math.nan
         self.recalibrated = False
-        raw = np.asarray(y, dtype=float)
-        out = raw.copy()
+        self._k += 1
+        raw = np.asarray(y, dtype=float).tolist()
+        out = list(raw)
         for i in range(3):
             x = raw[i]
-            if self.status[i] in ("stuck", "implausible", "disagree", "absent"):
-                out[i] = np.nan                  # latched
+            status = self.status[i]
+            if status in LATCHED:
+                out[i] = nan
                 continue
             if not math.isfinite(x):
                 self._absent[i] += dt
                 self._same[i] = 0.0
-                self._prev[i] = np.nan
-                if self._absent[i] >= self.missing_time - 1e-12:
+                self._prev[i] = nan
+                out[i] = nan
+                if self._absent[i] >= self.missing_time - eps:
                     self._declare(i, "missing", t)
                 continue
-            if self.status[i] == "missing":
+            if status == "missing":
                 self.status[i] = "ok" if self.scale[i] == 1.0 else "biased"
-            checked = not (self._held and i > 0)
+            checked = self._checked[i]
             self._same[i] = self._same[i] + dt if x == self._prev[i] else 0.0
             self._prev[i] = x
             if checked and self._same[i] > 0.0:     # a noisy reading never repeats itself
-                if self._same[i] >= self.stuck_time - 1e-12:
+                if self._same[i] >= self.stuck_time - eps:
                     self._declare(i, "stuck", t)
-                out[i] = np.nan
+                out[i] = nan
                 continue
-            if checked and math.isfinite(self._last[i]):
-                reach = (self.outlier_sigma * math.sqrt(2.0 * self.noise_scale[i]) * self._sigma[i]
-                         + self._rate[i] * (t - self._t_last[i]))
-                if abs(x - self._last[i]) > reach:
+            last = self._last[i]
+            if checked and math.isfinite(last):
+                reach = (self.outlier_sigma * math.sqrt(2.0 * self.noise_scale[i])
+                         * self._sigma[i] + self._rate[i] * (t - self._t_last[i]))
+                if abs(x - last) > reach:
                     self.outliers += 1
                     self._absent[i] += dt
-                    out[i] = np.nan
-                    if self._absent[i] >= self.missing_time - 1e-12:
+                    out[i] = nan
+                    if self._absent[i] >= self.missing_time - eps:
                         self._declare(i, "implausible", t)
                     continue
             self._absent[i] = 0.0
             self._last[i], self._t_last[i] = x, t
+            out[i] = x * self.scale[i]
             if checked:
                 self._watch_noise(i, x, t)
-            out[i] = x * self.scale[i]
         if len(self._vote) < self.vote_samples:
-            self._vote.append(out.copy())
+            self._vote.append(list(out))
             if len(self._vote) == self.vote_samples:
                 self._start_vote(t, out)
         else:
             self._watch_agreement(t, out)
-        return out
+        return np.array(out)
 
     def _watch_noise(self, i: int, x: float, t: float) -> None:
         """The noise variance from second differences: their median square over the
         last ``noise_window`` (a median, so that the wheel's own jolts, a brake
         torque step, do not count as noise), every tenth reading."""
-        h = self._hist
-        if np.isfinite(h[:, i]).all():
-            d2 = x - 2.0 * h[1, i] + h[0, i]
+        h = self._hist[i]
+        if math.isfinite(h[0]) and math.isfinite(h[1]):
+            d2 = x - 2.0 * h[1] + h[0]
             q = self._d2[i]
             q.append(d2 * d2)
-            self._count[i] += 1
-            if len(q) == q.maxlen and self._count[i] % 10 == 0:
+            if len(q) == q.maxlen and (self._k + i) % 10 == 0:
                 # median of chi^2(1) is 0.455: var(d2) = 6 sigma^2
-                ratio = float(np.median(q)) / (0.455 * 6.0 * max(self._sigma[i] ** 2, 1e-12))
-                self._noisy_for[i] = self._noisy_for[i] + 10 * self._dt \
-                    if ratio > self.noise_ratio else 0.0
+                ordered = sorted(q)
+                ratio = ordered[len(ordered) // 2] / (0.455 * 6.0 * max(self._sigma[i] ** 2,
+                                                                         1e-12))
+                self._noisy_for[i] = (self._noisy_for[i] + 10 * self._dt
+                                      if ratio > self.noise_ratio else 0.0)
                 if self._noisy_for[i] >= self.agree_time - 1e-12 and self.status[i] == "ok":
                     self._declare(i, "noisy", t)
                     self.noise_scale[i] = ratio
-        h[0, i], h[1, i] = h[1, i], x
+        h[0], h[1] = h[1], x
+
+    def _start_vote(self, t: float, out: list) -> None:
+        """The free-rolling start: the odd one of three agreeing speeds is biased.
+
+        ``U`` and ``omega_r R`` roll freely all through the stop and are averaged
+        over the vote; the front wheel rolls freely only at the very first
+        reading, before any torque, so it votes with that one.
+        """
+        R = self._R
+        v = np.array(self._vote)
+        if not np.isfinite(v).any(axis=0).all():       # a signal never read: no vote
+            return
+        U, wr = np.nanmean(v[:, 0]), np.nanmean(v[:, 2]) * R          # [m/s]
+        wf = v[0, 1] * R
+        if not (np.isfinite([U, wr, wf]).all() and min(U, wr, wf) > self.min_speed):
+            return
+        n = len(self._vote)
+        sd = np.array(self._sigma) * np.array([1.0 / math.sqrt(n), R, R / math.sqrt(n)])
+        speeds = np.array([U, wf, wr])
+
+        def apart(a, b):
+            tol = (self.vote_sigma * math.hypot(sd[a], sd[b])
+                   + self.vote_rel * max(speeds[a], speeds[b]))
+            return abs(speeds[a] - speeds[b]) > tol
+
+        for odd in range(3):
+            a, b = [j for j in range(3) if j != odd]
+            if apart(odd, a) and apart(odd, b) and not apart(a, b):
+                wa, wb = sd[a] ** -2, sd[b] ** -2            # the better reference counts more
+                self.scale[odd] = float((wa * speeds[a] + wb * speeds[b]) / (wa + wb)
+                                        / speeds[odd])
+                self._declare(odd, "biased", t)
+                out[odd] *= self.scale[odd]
+                self._last[odd] = math.nan               # the outlier test restarts
+                self.recalibrated = True
+                break
+
+    def _watch_agreement(self, t: float, y: list) -> None:
+        """Averaged differences of the body speeds and the front wheel (module doc)."""
+        R, dt, isf = self._R, self._dt, math.isfinite
+        U, wf, wr = y[0], y[1] * R, y[2] * R
+        self._body.append((U, wr))
+        d = (U - wr, wf - U, wf - wr)
+        ok = (isf(d[0]), isf(d[1]), isf(d[2]))
+        if self._diff is None:
+            self._diff = [d[j] if ok[j] else 0.0 for j in range(3)]
+        diff, a = self._diff, self._agree_gain
+        for j in range(3):
+            if ok[j]:
+                diff[j] += a * (d[j] - diff[j])
+        speed = max(U if isf(U) else -1.0, wr if isf(wr) else -1.0)
+        if not speed > self.min_speed:
+            self._disagree_for = [0.0, 0.0, 0.0]
+            return
+        tol = max(self.agree_tol, self.agree_rel * speed)
+        # Pair 0: U against wr R (either sign); pairs 1, 2: the front wheel faster.
+        far = (abs(diff[0]) > tol, diff[1] > tol, diff[2] > tol)
+        due = []
+        for j in range(3):
+            self._disagree_for[j] = self._disagree_for[j] + dt if far[j] and ok[j] else 0.0
+            due.append(self._disagree_for[j] >= self.agree_time - 1e-12)
+        if due[0]:
+            low = 2 if diff[0] > 0 else 0                # the slower of U and wr R
+            if (diff[2] if low == 2 else diff[1]) > tol:
+                self._declare(low, "disagree", t)        # the front wheel outran it
+                return
+            jumped = self._which_jumped()
+            if jumped is not None:
+                self._declare(jumped, "disagree", t)     # it changed step, the other did not
+            else:
+                self._declare(0, "disagree", t)
+                self._declare(2, "disagree", t)
+        elif due[1] and due[2]:
+            self._declare(1, "implausible", t)
 
     def _which_jumped(self) -> int | None:
         """Of ``U`` and ``omega_r``, the one whose recent readings show a step.
@@ -281,75 +369,6 @@ class SensorMonitor:
         if self.status[i] != status:
             self.status[i] = status
             self.declared_at = min(self.declared_at, t)
-
-    def _start_vote(self, t: float, out: np.ndarray) -> None:
-        """The free-rolling start: the odd one of three agreeing speeds is biased.
-
-        ``U`` and ``omega_r R`` roll freely all through the stop and are averaged
-        over the vote; the front wheel rolls freely only at the very first
-        reading, before any torque, so it votes with that one.
-        """
-        R = self._R
-        v = np.array(self._vote)
-        if not np.isfinite(v).any(axis=0).all():       # a signal never read: no vote
-            return
-        U, wr = np.nanmean(v[:, 0]), np.nanmean(v[:, 2]) * R          # [m/s]
-        wf = v[0, 1] * R
-        if not (np.isfinite([U, wr, wf]).all() and min(U, wr, wf) > self.min_speed):
-            return
-        n = len(self._vote)
-        sd = self._sigma * np.array([1.0 / math.sqrt(n), R, R / math.sqrt(n)])   # [m/s]
-        speeds = np.array([U, wf, wr])
-
-        def apart(a, b):
-            tol = (self.vote_sigma * math.hypot(sd[a], sd[b])
-                   + self.vote_rel * max(speeds[a], speeds[b]))
-            return abs(speeds[a] - speeds[b]) > tol
-
-        for odd in range(3):
-            a, b = [j for j in range(3) if j != odd]
-            if apart(odd, a) and apart(odd, b) and not apart(a, b):
-                wa, wb = sd[a] ** -2, sd[b] ** -2            # the better reference counts more
-                self.scale[odd] = (wa * speeds[a] + wb * speeds[b]) / (wa + wb) / speeds[odd]
-                self._declare(odd, "biased", t)
-                out[odd] *= self.scale[odd]
-                self._last[odd] = np.nan                 # the outlier test restarts
-                self.recalibrated = True
-                break
-
-    def _watch_agreement(self, t: float, y: np.ndarray) -> None:
-        """Averaged differences of the body speeds and the front wheel (module doc)."""
-        R = self._R
-        U, wf, wr = y[0], y[1] * R, y[2] * R
-        self._body.append((U, wr))
-        d = np.array([U - wr, wf - U, wf - wr])
-        if self._diff is None:
-            self._diff = np.where(np.isfinite(d), d, 0.0)
-        a = 1.0 - math.exp(-self._dt / self.agree_tau)
-        ok = np.isfinite(d)
-        self._diff[ok] += a * (d[ok] - self._diff[ok])
-        self._disagree_for[~ok] = 0.0
-        speed = np.nanmax([U, wr]) if np.isfinite([U, wr]).any() else math.nan
-        if not speed > self.min_speed:
-            self._disagree_for[:] = 0.0
-            return
-        tol = max(self.agree_tol, self.agree_rel * speed)
-        # Pair 0: U against wr R (either sign); pairs 1, 2: the front wheel faster.
-        far = np.array([abs(self._diff[0]) > tol, self._diff[1] > tol, self._diff[2] > tol]) & ok
-        self._disagree_for = np.where(far, self._disagree_for + self._dt, 0.0)
-        due = self._disagree_for >= self.agree_time - 1e-12
-        if due[0]:
-            low = 2 if self._diff[0] > 0 else 0          # the slower of U and wr R
-            jumped = self._which_jumped()
-            if (self._diff[2] if low == 2 else self._diff[1]) > tol:
-                self._declare(low, "disagree", t)        # the front wheel outran it
-            elif jumped is not None:
-                self._declare(jumped, "disagree", t)     # it changed step, the other did not
-            else:
-                self._declare(0, "disagree", t)
-                self._declare(2, "disagree", t)
-        elif due[1] and due[2]:
-            self._declare(1, "implausible", t)
 
 
 def _step_evidence(t: np.ndarray, y: np.ndarray, sd: float) -> float:
@@ -425,7 +444,7 @@ class FaultHandler:
             q.append(measurement.u_prev)
             self._sum += measurement.u_prev
             self._fallback_u = None
-        return replace(measurement, y=y)
+        return Measurement(measurement.k, measurement.t, y, measurement.u_prev, measurement.truth)
 
     def command(self, proposed: float) -> float:
         """The torque to send [N m] given the controller's ``proposed`` one."""
