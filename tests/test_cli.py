@@ -70,6 +70,7 @@ def test_parquet_time_series(tmp_path, capsys):
     (["--fault", "bias:U@0"], "needs a value"),
     (["--wheel-sensor", "magnetic"], "'magnetic'"),
     (["--wheel-sensor", "toothed:teeth=2"], "teeth 2"),
+    (["--no-fault-handling"], "the oracle controller has no fault handling"),
 ])
 def test_bad_input_one_line_exit_2(argv, needle, capsys):
     assert main(["run", *argv]) == 2
@@ -89,6 +90,18 @@ def test_run_with_sensor_faults(capsys):
                  "--fault", "spike:omega_f:10sigma@0.1", "--fault", "dropout:U@0.2+0.05"]) == 0
     obj = json.loads(capsys.readouterr().out)
     assert obj["faults"] == "spike:omega_f:10sigma@0.1 dropout:U@0.2+0.05"
+
+
+def test_run_says_what_the_fault_handling_declared(capsys):
+    assert main(["run", "--speed", "8", "--controller", "bisection", "--fault",
+                 "stuck:omega_f@0.2"]) == 0
+    out = capsys.readouterr().out
+    line = next(x for x in out.splitlines() if x.startswith("fault handling"))
+    assert "declared at 0.2" in line and "omega_f stuck" in line
+    assert "fallback braking" in out
+    assert main(["run", "--speed", "8", "--controller", "bisection", "--json", "--fault",
+                 "stuck:omega_f@0.2", "--no-fault-handling"]) == 0
+    assert "fault_handling" not in json.loads(capsys.readouterr().out)
 
 
 def test_run_with_toothed_rings_and_no_body_speed(capsys):

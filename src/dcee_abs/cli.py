@@ -163,6 +163,8 @@ def _build_parser() -> argparse.ArgumentParser:
                           "toothed[:teeth=N] (a toothed ring, 48 teeth by default)")
     run.add_argument("--no-body-speed", action="store_true",
                      help="no body-speed sensor: U comes from the wheels")
+    run.add_argument("--no-fault-handling", action="store_true",
+                     help="run the controller without its sensor checks and braking fallback")
     run.add_argument("--actuator", metavar="BRAKE", default="ideal",
                      help="the brake between command and wheel: ideal (default), hydraulic "
                           "(tau 10 ms, dead time 2 ms, 30000 N m/s) or "
@@ -366,13 +368,19 @@ def _cmd_reproduce(args) -> int:
 def _controller_settings(args) -> dict:
     dcee_only = {"cost": args.cost, "actions": args.actions, "M": args.M,
                  "sigma_f": args.sigma_f}
+    handling = {}
+    if args.no_fault_handling:
+        if args.controller not in ("dcee", "csp", "bisection"):
+            raise InputError(f"--no-fault-handling: the {args.controller} controller has no "
+                             "fault handling (dcee, csp and bisection have)")
+        handling = {"fault_handling": False}
     if args.controller != "dcee":
         given = [k for k, v in dcee_only.items() if v is not None]
         if given:
             raise InputError(f"--{given[0].replace('_', '-')} is a DCEE setting: "
                              "use it with --controller dcee")
-        return {}
-    out = {k: v for k, v in dcee_only.items() if v is not None}
+        return handling
+    out = {**handling, **{k: v for k, v in dcee_only.items() if v is not None}}
     if args.actions is not None:
         try:
             out["actions"] = tuple(float(a) for a in args.actions.split(","))
@@ -435,6 +443,15 @@ def _fmt(value, spec):
     return "n/a" if value is None else format(value, spec)
 
 
+def _fault_text(f: dict) -> str:
+    if f["declared_at_s"] is None:
+        return f"nothing declared ({f['outliers']} readings dropped)"
+    bad = [f"{sig} {f['status_' + sig]}" for sig in ("U", "omega_f", "omega_r")
+           if f["status_" + sig] not in ("ok", "absent")]
+    return (f"declared at {f['declared_at_s']:.3f} s ({', '.join(bad) or 'cleared since'}); "
+            f"fallback braking {f['fallback_s']:.2f} s")
+
+
 def _summary_table(s) -> str:
     rows = [
         ("controller", s["controller"]),
@@ -443,6 +460,8 @@ def _summary_table(s) -> str:
         ("brake", s.get("actuator", "ideal")),
         *([("sensors", s["sensors"])] if s.get("sensors", "gaussian") != "gaussian" else []),
         *([("sensor faults", s["faults"])] if s.get("faults") else []),
+        *([("fault handling", _fault_text(s["fault_handling"]))]
+          if s.get("fault_handling") else []),
         ("stopped", "yes" if s["stopped"] else f"no, not by t_max = {s['t_max_s']:.1f} s"),
         ("stop time", f"{_fmt(s['stop_time_s'], '.3f')} s  (bound {s['bound_time_s']:.3f} s)"),
         ("stop distance", f"{_fmt(s['stop_distance_m'], '.2f')} m  "

@@ -228,6 +228,20 @@ def _sensor_text(sensors) -> str:
     return text
 
 
+def _fault_record(signals, dt: float) -> dict:
+    """What the fault handling declared: when first [s] (None: never), each signal's
+    final status, the time braked on the fallback [s], the readings dropped."""
+    from .control.fault_handling import STATUS
+    names = {code: name for name, code in STATUS.items()}
+    declared = signals["ctrl_fault_declared"]
+    return {"declared_at_s": float(signals["time"][int(np.argmax(declared > 0))])
+            if declared.max() > 0 else None,
+            **{f"status_{sig}": names.get(float(signals[f"ctrl_fault_{sig}"][-1]), "?")
+               for sig in ("U", "omega_f", "omega_r")},
+            "fallback_s": float(signals["ctrl_fallback"].sum() * dt),
+            "outliers": int(signals["ctrl_outliers"][-1])}
+
+
 def _result(env: BrakingEnv, controller, recorder: Recorder, watched) -> SimulationResult:
     """Signals, metrics and settings of a finished run."""
     signals = recorder.signals()
@@ -253,6 +267,8 @@ def _result(env: BrakingEnv, controller, recorder: Recorder, watched) -> Simulat
     settings["sensors"] = _sensor_text(env.sensors)
     if hasattr(env.sensors, "faults"):
         settings["faults"] = env.sensors.describe()
+    if getattr(controller, "faults", None) is not None and "ctrl_fault_declared" in signals:
+        settings["fault_handling"] = _fault_record(signals, env.dt)
     if watched is not None:
         settings["observer"] = getattr(watched, "name", type(watched).__name__)
         settings["particles"] = getattr(watched, "n", None)

@@ -27,7 +27,8 @@ same sensor noise (common random numbers); and a row is reproduced exactly by
 Output in ``--out DIR``: ``runs/<cell>.json`` written atomically as each run
 finishes (a crash or Ctrl-C loses only the runs in flight; starting again skips
 what is there), then ``runs.parquet`` with one row per run (every metric of
-``run --json``, the estimator's figures flattened as ``estimator.*``, and the
+``run --json``, the estimator's figures flattened as ``estimator.*`` (and
+the fault handling's as ``fault_handling.*``), and the
 cell's settings).  With ``timeseries = true``, ``timeseries/<cell>.parquet``.
 """
 
@@ -210,9 +211,12 @@ def run_cell(cell: Cell) -> dict:
         return {"row": row}
     summary = r.summary()
     estimator = summary.pop("estimator", None) or {}
+    faults = summary.pop("fault_handling", None) or {}
     row.update(summary)
     for k, v in estimator.items():
         row[f"estimator.{k}"] = json.dumps(v) if isinstance(v, list) else v
+    for k, v in faults.items():
+        row[f"fault_handling.{k}"] = v
     out = {"row": row}
     if cell.timeseries:
         out["timeseries"] = {k: v.tolist() for k, v in r.signals.items()}
