@@ -156,9 +156,27 @@ def test_particle_counts_that_are_not_counts_are_named(n):
 
 def test_told_of_the_ideal_brake_dcee_runs_as_before():
     from dcee_abs.control.dcee import DCEEController
-    a = simulate(DCEEController(particles=300), "dry", 6.0, seed=2)
-    b = simulate(DCEEController(particles=300, model_actuator=True), "dry", 6.0, seed=2)
+    a = simulate(DCEEController(particles=300, model_actuator=False), "dry", 6.0, seed=2)
+    b = simulate(DCEEController(particles=300), "dry", 6.0, seed=2)      # told: the default
     assert np.array_equal(a["torque"], b["torque"]) and np.array_equal(a["U"], b["U"])
+
+
+def test_told_of_a_slow_brake_dcee_steps_from_the_torque_it_reached():
+    """Anti-windup: the increments go onto the brake's torque, not onto a command the
+    brake is far behind."""
+    from dcee_abs.control.base import ControlContext, Measurement
+    from dcee_abs.control.dcee import DEFAULT_ACTIONS, DCEEController
+    from dcee_abs.vehicle import VehicleParams
+    c = DCEEController(particles=100)
+    c.reset(ControlContext(VehicleParams(), 1e-3, 3000.0, np.random.default_rng(0),
+                           actuator="hydraulic"))
+    y = np.array([20.0, 20.0 / 0.29, 20.0 / 0.29])
+    u = c.step(Measurement(0, 0.0, y, 0.0))
+    for k in range(1, 6):
+        u = c.step(Measurement(k, k * 1e-3, y, 3000.0))         # asked for full torque
+        reached = c._brake.torque
+        assert reached < 1000.0                                 # the brake is far behind
+        assert reached + min(DEFAULT_ACTIONS) - 1e-9 <= u <= reached + max(DEFAULT_ACTIONS) + 1e-9
 
 
 def test_told_of_a_hydraulic_brake_dcee_judges_torques_as_they_arrive():

@@ -109,12 +109,17 @@ class DCEEController:
         only watches.
     model_actuator : bool
         Predict through the brake the controller is told of
-        (``ControlContext.actuator``): each candidate torque goes through a
-        copy of that actuator's present state, and the filter is given the
-        torque it predicts the wheel got.  A command reaches the wheel only after
-        the dead time, so each candidate is judged by the torque it gives in the
-        first period it arrives (one period ahead, as eq. 23, with that torque).
-        Off (default): the command is taken as the torque, as in the paper.
+        (``ControlContext.actuator``; default on, as an ECU knows its brake):
+        each candidate torque goes through that actuator's present state, and
+        the filter is given the torque it predicts the wheel got.  A command
+        reaches the wheel only after the dead time, so each candidate is judged
+        by the torque it gives in the first period it arrives (one period
+        ahead, as eq. 23, with that torque).  And the increments of eq. (23b)
+        are added to the torque the brake has reached (its lag's state), not to
+        the last command, which a slow brake may be far behind (anti-windup:
+        measured in ``docs/reliability.md``).  With the ideal brake both are
+        the paper's controller, to the bit.  Off: the command is taken as the
+        torque, as in the paper, whatever the brake.
     guard : LockGuard, True or None
         The safety layer between DCEE's choice and the brake
         (:class:`~dcee_abs.control.safety.LockGuard`; True: its defaults).  Off by
@@ -142,7 +147,7 @@ class DCEEController:
                  relative_roughening=DEFAULT_RELATIVE_ROUGHENING, step_ratio: float = 2.0,
                  step_ratio_below: float = 1.0, prior: UniformPrior | None = None,
                  wide_prior: UniformPrior | bool | None = None,
-                 model_actuator: bool = False,
+                 model_actuator: bool = True,
                  guard: LockGuard | bool | None = None,
                  fault_handling: FaultHandler | bool = True, gate: float | None = 6.0) -> None:
         actions = np.asarray(actions, dtype=float)
@@ -275,7 +280,8 @@ class DCEEController:
         ps = f.particles
         idx = self._resampler.resample(post.weights, self._rng, self.M)
         sub = ps.values[idx]
-        u = np.minimum(np.maximum(u_prev + self.actions, 0.0), self._ctx.u_max)   # eq. (23b-c)
+        base = u_prev if brake is None else brake.torque     # (what the brake has reached)
+        u = np.minimum(np.maximum(base + self.actions, 0.0), self._ctx.u_max)   # eq. (23b-c)
         F_bar, F_star_bar, P = self.evaluate(sub, u if brake is None else self._arriving(u))
         gap = F_bar - F_star_bar
         J = gap * gap + P if self.cost == "squared" else np.abs(gap) + P
@@ -291,7 +297,7 @@ class DCEEController:
             self._u = self.faults.command(self._u)
         self._watch_gap(measurement.t, float(F_bar[a]), float(F_star_bar[a]))
         # The diagnostics record is assembled when read, outside the control step.
-        self._last = (float(u[a] - u_prev), float(F_bar[a]), float(F_star_bar[a]), self._P,
+        self._last = (float(u[a] - base), float(F_bar[a]), float(F_star_bar[a]), self._P,
                       float(J[a]), post, f.diagnostics["n_eff"], f.diagnostics["resets"])
         self._diag = None
         return self._u

@@ -8,7 +8,8 @@ wheel-speed sensors (48 teeth) with either brake, and without a body-speed
 sensor.  Each run is set beside the fault-free run of the same controller,
 road and seed with the ideal brake; the worst seed counts.  The controllers
 have their fault handling (``control/fault_handling.py``) unless the label says
-``-fh`` (DCEE without it: the state before it was built).
+``-fh`` (DCEE without it: the state before it was built); DCEE is told of the
+brake (its default) unless the label says ``-untold``.
 
 :func:`short_matrix` is the few rows that ``dcee-abs reproduce`` prints.
 """
@@ -31,7 +32,7 @@ from .common import labelled_controller, run_parallel, table, write_lines
 FAULTS = ("bias:U:+10%@0", "bias:omega_f:+10%@0", "bias:omega_r:+10%@0", "stuck:omega_f@0.3",
           "stuck:U@0.3", "dropout:all@0.3+0.05", "dropout:all@0.3", "spike:omega_f:10sigma@0.4",
           "noise:all:x10@0", "zero:omega_r@0.3", "zero:omega_f@0.3", "nan:U@0.3+0.2")
-CONTROLLERS = ("oracle", "csp", "bisection", "dcee", "dcee+told", "dcee-fh")
+CONTROLLERS = ("oracle", "csp", "bisection", "dcee", "dcee-untold", "dcee-fh")
 #: The case of a car without a body-speed sensor (production cars, SPEC 12).
 NO_BODY_SPEED = "no body-speed sensor"
 #: The case of toothed wheel-speed sensors (48 teeth) instead of the Gaussian ones.
@@ -43,7 +44,7 @@ CLEAN_CASES = ((None, "ideal"), (None, "hydraulic"), (TOOTHED, "ideal"), (TOOTHE
                (NO_BODY_SPEED, "ideal"))
 
 #: Controllers of the study by label: a registered name and its settings.
-VARIANTS = {"dcee+told": ("dcee", {"model_actuator": True}),
+VARIANTS = {"dcee-untold": ("dcee", {"model_actuator": False}),
             "dcee-fh": ("dcee", {"fault_handling": False})}
 
 
@@ -75,11 +76,11 @@ def jobs_for(controllers, seeds):
     """Every run of the matrix, ``(controller, road, seed, case, brake)``."""
     jobs = []
     for c in controllers:
-        clean = (CLEAN_CASES if c != "dcee+told" else
+        clean = (CLEAN_CASES if c != "dcee-untold" else
                  ((None, "ideal"), (None, "hydraulic"), (TOOTHED, "hydraulic")))
         jobs += [(c, road, seed, case, act) for case, act in clean
                  for road in CLEAN_ROADS for seed in seeds]
-        if c != "dcee+told":                   # (told of the brake: the same as dcee here)
+        if c != "dcee-untold":                 # (with the ideal brake: the same as dcee)
             jobs += [(c, road, seed, f, "ideal") for f in FAULTS
                      for road in FAULT_ROADS for seed in seeds]
     return jobs
@@ -147,7 +148,8 @@ def main(argv=None) -> int:
              "declared a fault and the latest it did so after the fault began; for a "
              "fault-free case, in how many runs it declared one (a false alarm). Longest "
              "fallback: the longest time any run braked on the handler's fallback. The worst "
-             "of the roads and seeds is shown; `-fh`: without fault handling.", ""]
+             "of the roads and seeds is shown; `-fh`: without fault handling; `-untold`: DCEE "
+             "not told of the brake.", ""]
     lines += [table(HEADER, rows_of(got, args.controllers, seeds)), ""]
     write_lines(args.out, lines)
     return 0
