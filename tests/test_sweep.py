@@ -128,6 +128,11 @@ def test_interrupted_sweep_loses_only_runs_in_flight(tmp_path):
     (CAMPAIGN + "\n[settings.oracle]\nc = -5\n", "settings.oracle"),
     (CAMPAIGN + "\n[settings.csp]\namplitude = 0.01\n", "settings.csp"),
     ("controllers = [\"oracle\"]\n", "'surfaces' is missing"),
+    (CAMPAIGN + "\nactuators = [\"drum\"]\n", "'drum'"),
+    (CAMPAIGN + "\nwheel_sensors = [\"toothed:teeth=2\"]\n", "teeth 2"),
+    (CAMPAIGN + "\nbody_speed = [\"no\"]\n", "'body_speed'"),
+    (CAMPAIGN + "\nfaults = [\"bogus:U@0\"]\n", "'bogus'"),
+    (CAMPAIGN + "\nfaults = [[\"stuck:U@0\"]]\n", "'faults'"),
     ("controllers = [", "not valid TOML"),
 ])
 def test_bad_campaign_file(tmp_path, capsys, text, needle):
@@ -271,3 +276,30 @@ def test_ctrl_c_drops_the_run_in_flight_at_once(tmp_path):
     _, err = proc.communicate(timeout=30)
     assert time.time() - t0 < 3.0, "waited for the run in flight"
     assert proc.returncode == 130 and "Traceback" not in err
+
+
+def test_campaign_brakes_sensors_and_faults_join_the_grid(tmp_path, capsys):
+    """The command line's texts in a campaign; each row is what `run` gives for it."""
+    path = tmp_path / "c.toml"
+    path.write_text('controllers = ["bisection"]\nsurfaces = ["dry"]\nspeeds = [4.0]\n'
+                    'seeds = [0]\nactuators = ["ideal", "hydraulic"]\n'
+                    'faults = ["none", "stuck:omega_f@0.2 nan:U@0.1+0.05"]\n')
+    out = tmp_path / "o"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 0
+    rows = pd.read_parquet(out / "runs.parquet")
+    assert sorted(rows["cell_case"]) == sorted(
+        ["", "hydraulic", "stuck:omega_f@0.2, nan:U@0.1+0.05",
+         "hydraulic, stuck:omega_f@0.2, nan:U@0.1+0.05"])
+    r = rows[rows["cell_case"] == "hydraulic, stuck:omega_f@0.2, nan:U@0.1+0.05"].iloc[0]
+    assert r["actuator"].startswith("hydraulic") and r["faults"] == "stuck:omega_f@0.2 nan:U@0.1+0.05"
+    from dcee_abs import make_controller, simulate
+    from dcee_abs.faults import FaultySensors
+    from dcee_abs.sensors import SpeedSensors
+    again = simulate(make_controller("bisection"), "dry", 4.0, seed=0, actuator="hydraulic",
+                     sensors=FaultySensors(SpeedSensors(), ["stuck:omega_f@0.2",
+                                                           "nan:U@0.1+0.05"]))
+    assert r["stop_distance_m"] == again.metrics.stop_distance_m
+    assert r["fault_handling.status_omega_f"] == "stuck"
+    assert main(["sweep-report", str(out)]) == 0
+    report = (out / "summary.md").read_text()
+    assert "brake, sensors, faults" in report and "| paper's car |" in report

@@ -12,6 +12,16 @@ Campaign file (all top-level keys; ``docs/campaign.example.toml`` is a full exam
     [settings.dcee]                       # optional: keyword settings per controller
     particles = 1000
 
+Optional keys for a real car's brake and sensors and their faults (SPEC 12),
+each a list that joins the grid, in the text of the command line::
+
+    actuators     = ["ideal", "hydraulic", "hydraulic:tau=0.02"]        # --actuator
+    wheel_sensors = ["gaussian", "toothed:teeth=48"]                    # --wheel-sensor
+    body_speed    = [true, false]                                       # --no-body-speed
+    faults        = ["none", "bias:U:+10%@0", "stuck:omega_f@0.3 nan:U@0.5+0.1"]
+
+A ``faults`` entry is one run's faults, separated by spaces (``none``: no fault).
+
 A surface is any road of the road grammar (:mod:`dcee_abs.road.grammar`): a
 preset, ``B,C,D,E``, a change ``A->B@Ts`` (in time, seconds) or ``A->B@Xm`` (in
 distance travelled by the front axle, metres), or a chain such as
@@ -52,7 +62,8 @@ from ..errors import InputError
 from ..io import atomic_path
 from ..road import parse_road
 
-KEYS = {"controllers", "surfaces", "speeds", "seeds", "t_max", "timeseries", "settings"}
+KEYS = {"controllers", "surfaces", "speeds", "seeds", "t_max", "timeseries", "settings",
+        "actuators", "wheel_sensors", "body_speed", "faults"}
 
 
 @dataclass(frozen=True)
@@ -66,12 +77,27 @@ class Cell:
     settings: tuple = ()
     t_max: float | None = None
     timeseries: bool = False
+    actuator: str = "ideal"
+    wheel_sensor: str = "gaussian"
+    body_speed: bool = True
+    faults: tuple = ()
+
+    @property
+    def case(self) -> str:
+        """The brake, sensors and faults in one line (empty for the paper's car)."""
+        parts = [] if self.actuator == "ideal" else [self.actuator]
+        parts += [] if self.wheel_sensor == "gaussian" else [self.wheel_sensor]
+        parts += [] if self.body_speed else ["no body speed"]
+        return ", ".join(parts + list(self.faults))
 
     @property
     def key(self) -> str:
         """A stable file name: readable parts and a hash of everything."""
-        text = json.dumps([self.controller, self.surface, self.speed, self.seed,
-                           list(map(list, self.settings)), self.t_max], sort_keys=True)
+        parts = [self.controller, self.surface, self.speed, self.seed,
+                 list(map(list, self.settings)), self.t_max]
+        if self.case:                    # (the paper's car keeps the keys it always had)
+            parts.append([self.actuator, self.wheel_sensor, self.body_speed, list(self.faults)])
+        text = json.dumps(parts, sort_keys=True)
         digest = hashlib.sha1(text.encode()).hexdigest()[:10]
         slug = re.sub(r"[^A-Za-z0-9.]+", "_", self.surface).strip("_")
         return f"{self.controller}-{slug}-{self.speed:g}-{self.seed}-{digest}"
@@ -109,6 +135,53 @@ def _sampled_surfaces(spec: dict) -> list[str]:
         _fail("surfaces", spec, f"from = {name!r} is not a distribution (known: "
                                 f"{', '.join(sorted(DISTRIBUTIONS))})")
     return [s.name for s in DISTRIBUTIONS[name].sample(n, np.random.default_rng(seed))]
+
+
+def _cars(data: dict) -> list[tuple]:
+    """``(actuator, wheel sensor, body speed, faults)`` of every combination the
+    campaign's optional keys ask for, each checked as the command line checks it."""
+    from ..faults import parse_fault
+    from ..sensors import make_sensors
+    from ..vehicle.actuator import parse_actuator
+
+    def listed(key, default):
+        value = data.get(key, default)
+        value = value if isinstance(value, list) else [value]
+        if not value:
+            _fail(key, value, "must be a non-empty list")
+        return value
+
+    actuators = listed("actuators", ["ideal"])
+    for a in actuators:
+        if not isinstance(a, str):
+            _fail("actuators", a, "must be a brake's text, e.g. ideal or hydraulic:tau=0.01")
+        try:
+            parse_actuator(a)
+        except InputError as exc:
+            _fail("actuators", a, str(exc))
+    wheels = listed("wheel_sensors", ["gaussian"])
+    for w in wheels:
+        try:
+            make_sensors(w)
+        except InputError as exc:
+            _fail("wheel_sensors", w, str(exc))
+    bodies = listed("body_speed", [True])
+    for b in bodies:
+        if not isinstance(b, bool):
+            _fail("body_speed", b, "must be true or false (or a list of them)")
+    fault_sets = []
+    for f in listed("faults", ["none"]):
+        if not isinstance(f, str):
+            _fail("faults", f, "must be a string of faults separated by spaces, or none")
+        items = () if f.strip() in ("", "none") else tuple(f.split())
+        for item in items:
+            try:
+                parse_fault(item)
+            except InputError as exc:
+                _fail("faults", f, str(exc))
+        fault_sets.append(items)
+    return [(a, w, b, f) for a in actuators for w in wheels for b in dict.fromkeys(bodies)
+            for f in dict.fromkeys(fault_sets)]
 
 
 def load_campaign(path) -> Campaign:
@@ -183,10 +256,11 @@ def load_campaign(path) -> Campaign:
             make_controller(c, **kw)
         except InputError as exc:
             _fail(f"settings.{c}", kw, str(exc))
+    cars = _cars(data)
     grid = [Cell(c, s, float(v), int(seed), tuple(sorted(settings.get(c, {}).items())),
-                 None if t_max is None else float(t_max), timeseries)
+                 None if t_max is None else float(t_max), timeseries, *car)
             for c in data["controllers"] for s in data["surfaces"] for v in data["speeds"]
-            for seed in data["seeds"]]
+            for car in cars for seed in data["seeds"]]
     cells = tuple({c.key: c for c in grid}.values())        # a cell listed twice runs once
     return Campaign(cells, data, duplicates=len(grid) - len(cells))
 
@@ -199,13 +273,20 @@ def run_cell(cell: Cell) -> dict:
     false, so that the campaign goes on and the failure is counted, not lost.
     """
     from .. import simulate
+    from ..faults import FaultySensors
+    from ..sensors import make_sensors
     row = {"cell": cell.key, "cell_controller": cell.controller, "cell_surface": cell.surface,
            "cell_speed_mps": cell.speed, "cell_seed": cell.seed,
-           "cell_settings": json.dumps(dict(cell.settings), sort_keys=True), "error": ""}
+           "cell_settings": json.dumps(dict(cell.settings), sort_keys=True),
+           "cell_case": cell.case, "error": ""}
     try:
         controller = make_controller(cell.controller, **dict(cell.settings))
+        sensors = make_sensors(cell.wheel_sensor, body_speed=cell.body_speed)
+        if cell.faults:
+            sensors = FaultySensors(sensors, list(cell.faults))
         r = simulate(controller, parse_road(cell.surface), cell.speed,
-                     seed=np.random.SeedSequence(cell.seed), t_max=cell.t_max)
+                     seed=np.random.SeedSequence(cell.seed), t_max=cell.t_max,
+                     actuator=cell.actuator, sensors=sensors)
     except Exception as exc:                      # noqa: BLE001 - recorded, not hidden
         row.update(stopped=False, error=f"{type(exc).__name__}: {exc}")
         return {"row": row}
@@ -423,7 +504,12 @@ def sweep_report(out) -> list[Path]:
     error = df["error"].fillna("").astype(str) if "error" in df else pd.Series("", index=df.index)
     stopped = df["stopped"].fillna(False).astype(bool) if "stopped" in df else ~error.astype(bool)
     rows = []
-    for (c, s), g in df.groupby(["cell_controller", "cell_surface"], sort=False):
+    cases = "cell_case" in df and bool((df["cell_case"].fillna("") != "").any())
+    if cases:                          # brakes, sensors or faults vary: one group each
+        df["cell_case"] = df["cell_case"].fillna("").replace("", "paper's car")
+    keys = ["cell_controller", "cell_surface", *(["cell_case"] if cases else [])]
+    for group, g in df.groupby(keys, sort=False):
+        c, s, case = group[0], group[1], list(group[2:])
         ok = stopped[g.index] & (error[g.index] == "")
         ratio = g["distance_ratio"][ok].astype(float)
         failed = int((error[g.index] != "").sum())
@@ -433,7 +519,7 @@ def sweep_report(out) -> list[Path]:
         lock = g["wheel_lock_s"].astype(float) if "wheel_lock_s" in g else pd.Series(dtype=float)
         longest = (g["wheel_lock_longest_s"].astype(float) if "wheel_lock_longest_s" in g
                    else pd.Series(dtype=float))
-        rows.append([c, s, len(g), int(ok.sum()), not_stopped, failed,
+        rows.append([c, s, *case, len(g), int(ok.sum()), not_stopped, failed,
                      f"{ratio.mean():.4f}" if ratio.size else "-",
                      f"{ratio.std(ddof=0):.4f}" if ratio.size else "-", worst,
                      f"{lock.max():.3f}" if lock.notna().any() else "-",
@@ -444,7 +530,8 @@ def sweep_report(out) -> list[Path]:
              f"{len(df)} runs: {len(df) - n_failed - n_not} stopped, {n_not} did not stop, "
              f"{n_failed} failed. Ratio mean and sd over the runs that stopped; a group with a "
              "run that did not stop or failed has the worst ratio inf.", "",
-             table(["controller", "surface", "runs", "stopped", "did not stop", "failed",
+             table(["controller", "surface", *(["brake, sensors, faults"] if cases else []),
+                    "runs", "stopped", "did not stop", "failed",
                     "ratio mean", "ratio sd", "ratio worst", "lock s worst",
                     "longest lock s worst", "distance m mean"], rows), ""]
     if n_failed:
