@@ -8,6 +8,7 @@ from .bisection import BisectionController
 from .csp import CSPController
 from .dcee import DCEEController
 from .reference import FullBrakeController, OracleController
+from .rule import RuleBasedABS
 from .slip_law import C_SLIP, slip_tracking_torque
 
 #: Controllers by command-line name.
@@ -17,6 +18,7 @@ CONTROLLERS: dict[str, type] = {
     DCEEController.name: DCEEController,
     CSPController.name: CSPController,
     BisectionController.name: BisectionController,
+    RuleBasedABS.name: RuleBasedABS,
 }
 
 
@@ -42,5 +44,5 @@ def make_controller(name: str, **settings) -> Controller:
 
 
 __all__ = ["DCEEController", "CSPController", "BisectionController", "Controller", "ControlContext", "Measurement", "TruthSnapshot", "OracleController",
-           "FullBrakeController", "slip_tracking_torque", "C_SLIP", "CONTROLLERS",
+           "FullBrakeController", "RuleBasedABS", "slip_tracking_torque", "C_SLIP", "CONTROLLERS",
            "make_controller"]

@@ -1,0 +1,191 @@
+"""A production-style ABS: the classic phase logic on wheel deceleration and slip.
+
+Production anti-lock systems do not estimate the tyre curve; they cycle the
+brake pressure between thresholds on the braked wheel's peripheral
+acceleration ``a_w = R d(omega_f)/dt`` and its slip.  The cycle is the one that
+the Bosch handbooks describe (no manufacturer publishes its numbers; the
+defaults, ``a = 25``, ``slip_release = 0.1``, 50 N m every 10 ms, are the
+winner of the study in ``docs/rule_abs.md``; the other numbers are not yet
+studied):
+
+=====  ================  ====================================================
+phase  name              what the torque does, and what ends the phase
+=====  ================  ====================================================
+1      build             rises at ``build_rate`` (the driver's full pedal)
+                         until ``a_w < -a``
+2      hold              held; the slip passing ``slip_release`` starts 3; the
+                         deceleration easing above ``-a`` first (the wheel
+                         was still stable) starts 7
+3      release           falls at ``release_rate`` until ``a_w > -a``
+4      hold              held while the wheel re-accelerates; ``a_w > +A``
+                         with the slip back below ``slip_release`` starts 5,
+                         ``a_w < +a`` starts 7; still past
+                         ``slip_release`` and not re-accelerating past ``+a``
+                         for ``recover_time``: 3 again (a low road)
+5      boost             rises at ``build_rate`` while ``a_w > +A`` (a high
+                         road after a low one), then 6
+6      hold              held until ``a_w < +a``, then 7
+7      step              raised by ``step`` every ``step_period`` (held in
+                         between) until ``a_w < -a``: then 3 at once (no
+                         hold: the peak was found a cycle ago)
+=====  ================  ====================================================
+
+Signals: the wheel acceleration is the slope of a straight line fitted to the
+front wheel's readings over the last ``accel_window`` seconds (with the paper's
+sensor noise, 0.7 rad/s at 1 kHz, a 30 ms window still leaves about 4 m/s^2 of
+noise on ``a_w``; a derivative through first-order filters, as the baselines'
+friction estimate uses, left about 28 m/s^2); the slip comes from the
+baselines' conditioner (:class:`~dcee_abs.control.signals.SpeedConditioner`:
+U, or the rear wheel without a body-speed sensor).  The torque commands are pressures in
+effect; the hydraulic brake (``--actuator hydraulic``) limits their rate as a
+real modulator does.  With the fault handling of the other controllers.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar
+
+import numpy as np
+
+from .base import ControlContext, Measurement
+from .fault_handling import FaultHandler, HandledSteps, fault_handler
+from .signals import SpeedConditioner
+
+#: Phase numbers, as in the module doc.
+BUILD, HOLD, RELEASE, HOLD_ACC, BOOST, HOLD_BOOST, STEP = range(1, 8)
+
+
+class RuleBasedABS(HandledSteps):
+    """Phase logic on wheel deceleration and slip (module doc).
+
+    Parameters
+    ----------
+    a_minus : float
+        Wheel deceleration threshold ``a`` [m/s^2] (``a_w < -a`` ends a build).
+    a_plus : float
+        Re-acceleration threshold ``+a`` [m/s^2].
+    A_plus : float
+        Strong re-acceleration threshold ``+A`` [m/s^2] (boosts the torque).
+    slip_release : float
+        Slip beyond which phase 2 releases [-].
+    build_rate : float
+        Torque rise in phases 1 and 5 [N m/s].
+    release_rate : float
+        Torque fall in phase 3 [N m/s].
+    step, step_period : float
+        Phase 7's torque step [N m] and its period [s].
+    recover_time : float
+        Phase 4 releases again after this long without re-acceleration [s].
+    accel_window : float
+        Length of the line fit that gives the wheel acceleration [s].
+    fault_handling : FaultHandler or bool
+        As for the other controllers (default on).
+    """
+
+    name: ClassVar[str] = "rule"
+    needs_truth: ClassVar[bool] = False
+    diagnostic_fields: ClassVar[tuple[str, ...]] = ("phase", "wheel_accel", "slip",
+                                                    *FaultHandler.fields)
+
+    def __init__(self, a_minus: float = 25.0, a_plus: float = 3.0, A_plus: float = 20.0,
+                 slip_release: float = 0.1, build_rate: float = 30000.0,
+                 release_rate: float = 60000.0, step: float = 50.0,
+                 step_period: float = 0.01, recover_time: float = 0.03,
+                 accel_window: float = 0.03,
+                 fault_handling: FaultHandler | bool = True) -> None:
+        for name, value in (("a_minus", a_minus), ("a_plus", a_plus), ("A_plus", A_plus),
+                            ("build_rate", build_rate), ("release_rate", release_rate),
+                            ("step", step), ("step_period", step_period),
+                            ("recover_time", recover_time), ("accel_window", accel_window)):
+            if not value > 0:
+                raise ValueError(f"{name}={value!r} must be > 0")
+        if not a_plus < A_plus:
+            raise ValueError(f"a_plus={a_plus!r} must be below A_plus={A_plus!r}")
+        if not 0 < slip_release < 1:
+            raise ValueError(f"slip_release={slip_release!r} must be in (0, 1)")
+        self.a_minus, self.a_plus, self.A_plus = float(a_minus), float(a_plus), float(A_plus)
+        self.slip_release = float(slip_release)
+        self.build_rate, self.release_rate = float(build_rate), float(release_rate)
+        self.step_size, self.step_period = float(step), float(step_period)
+        self.recover_time = float(recover_time)
+        self.accel_window = float(accel_window)
+        self.faults = fault_handler(fault_handling)
+        self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
+
+    @property
+    def diagnostics(self):
+        return self._diag
+
+    def reset(self, context: ControlContext) -> None:
+        self._ctx = context
+        self._sc = SpeedConditioner(context.vehicle, context.dt)
+        if self.faults is not None:
+            self.faults.reset(context)
+        n = max(int(round(self.accel_window / context.dt)), 3)
+        k = np.arange(n) - 0.5 * (n - 1)
+        self._slope = k / (k @ k) / context.dt       # line fit: slope = w . readings [1/s]
+        self._wheel = None                           # the last n front-wheel readings [rad/s]
+        self._phase = BUILD
+        self._u = 0.0
+        self._since = 0.0                    # time in the present phase [s]
+
+    def _wheel_acceleration(self, omega: float) -> float:
+        """Slope of the line through the last readings [rad/s^2] (a missing one
+        repeats the one before)."""
+        w = self._wheel
+        if w is None:
+            if not math.isfinite(omega):
+                return 0.0
+            self._wheel = w = np.full(self._slope.size, omega)
+        w[:-1] = w[1:]
+        w[-1] = omega if math.isfinite(omega) else w[-2]
+        return float(self._slope @ w)
+
+    def _enter(self, phase: int) -> None:
+        self._phase, self._since = phase, 0.0
+
+    def _step(self, measurement: Measurement) -> float:
+        sc, dt, v = self._sc, self._ctx.dt, self._ctx.vehicle
+        sc.update(measurement.y, measurement.u_prev)
+        a_w = v.R * self._wheel_acceleration(float(measurement.y[1]))   # [m/s^2]
+        slip = -sc.kappa                        # braking slip, positive [-]
+        p = self._phase
+        self._since += dt
+        if p == BUILD:
+            self._u += self.build_rate * dt
+            if a_w < -self.a_minus:
+                self._enter(HOLD)
+        elif p == HOLD:
+            if slip > self.slip_release:
+                self._enter(RELEASE)
+            elif a_w > -self.a_minus:
+                self._enter(STEP)
+        elif p == RELEASE:
+            self._u -= self.release_rate * dt
+            if a_w > -self.a_minus:
+                self._enter(HOLD_ACC)
+        elif p == HOLD_ACC:
+            if a_w > self.A_plus and slip < self.slip_release:
+                self._enter(BOOST)                  # (spinning up fast, and back in the stable range)
+            elif a_w < self.a_plus and self._since > dt and slip < self.slip_release:
+                self._enter(STEP)
+            elif slip > self.slip_release and self._since >= self.recover_time \
+                    and a_w < self.a_plus:
+                self._enter(RELEASE)             # not recovering: a low road
+        elif p == BOOST:
+            self._u += self.build_rate * dt
+            if a_w < self.A_plus:
+                self._enter(HOLD_BOOST)
+        elif p == HOLD_BOOST:
+            if a_w < self.a_plus:
+                self._enter(STEP)
+        elif p == STEP:
+            if a_w < -self.a_minus:
+                self._enter(RELEASE)
+            elif self._since >= self.step_period - 1e-12:
+                self._u += self.step_size
+                self._since = 0.0
+        self._u = min(max(self._u, 0.0), self._ctx.u_max)
+        self._diag = {"phase": float(self._phase), "wheel_accel": a_w, "slip": slip}
+        return self._u
