@@ -50,8 +50,8 @@ from typing import ClassVar
 
 from ..road.tyre import U_FLOOR
 from .base import ControlContext, Measurement
-from .fault_handling import FaultHandler, HandledSteps, fault_handler
-from .signals import LowPassFilter, SpeedConditioner
+from .fault_handling import FaultHandler, HandledSteps
+from .signals import LowPassFilter
 from .slip_law import C_SLIP, slip_tracking_torque
 
 
@@ -102,18 +102,10 @@ class BisectionController(HandledSteps):
         self.bracket, self.tolerance, self.delta = (a, b), tolerance, delta
         self.reach_tol, self.settle, self.average = reach_tol, settle, average
         self.restart_band, self.c, self.eta, self.phi = restart_band, c, eta, phi
-        self.faults = fault_handler(fault_handling)
-        self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
-
-    @property
-    def diagnostics(self):
-        return self._diag
+        self._handle(fault_handling)
 
     def reset(self, context: ControlContext) -> None:
-        self._ctx = context
-        self._sc = SpeedConditioner(context.vehicle, context.dt)
-        if self.faults is not None:
-            self.faults.reset(context)
+        self._start(context)
         self._slow = LowPassFilter(2.0, context.dt)
         self._restarts = 0
         self._start_search()

@@ -33,8 +33,8 @@ import math
 from typing import ClassVar
 
 from .base import ControlContext, Measurement
-from .fault_handling import FaultHandler, HandledSteps, fault_handler
-from .signals import LowPassFilter, SpeedConditioner
+from .fault_handling import FaultHandler, HandledSteps
+from .signals import LowPassFilter
 from .slip_law import C_SLIP, slip_tracking_torque
 
 
@@ -82,18 +82,10 @@ class CSPController(HandledSteps):
             raise ValueError(f"lam0={lam0!r} must be in (0, 1)")
         self.amplitude, self.frequency_hz, self.highpass_hz = amplitude, frequency_hz, highpass_hz
         self.gain, self.lam0, self.c, self.start_after = gain, lam0, c, start_after
-        self.faults = fault_handler(fault_handling)
-        self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
-
-    @property
-    def diagnostics(self):
-        return self._diag
+        self._handle(fault_handling)
 
     def reset(self, context: ControlContext) -> None:
-        self._ctx = context
-        self._sc = SpeedConditioner(context.vehicle, context.dt)
-        if self.faults is not None:
-            self.faults.reset(context)
+        self._start(context)
         self._mean = LowPassFilter(self.highpass_hz, context.dt)
         self._lam = self.lam0
         # Phase lag from the slip reference to the friction estimate at the perturbation

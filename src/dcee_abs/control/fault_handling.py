@@ -76,6 +76,7 @@ import numpy as np
 
 from ..vehicle._kernels import force_with_load_transfer
 from .base import ControlContext, Measurement
+from .signals import SpeedConditioner
 
 #: Status of a signal and its code in the diagnostics.
 STATUS = {"ok": 0.0, "missing": 1.0, "stuck": 2.0, "implausible": 3.0, "disagree": 4.0,
@@ -485,9 +486,26 @@ def fault_handler(option) -> FaultHandler | None:
 
 
 class HandledSteps:
-    """For a controller whose own step is ``_step``: ``step`` runs it behind its
-    ``faults`` handler (or alone when that is None) and adds the handler's record
-    to ``_diag``."""
+    """For the controllers that read the sensors through the baselines' conditioner
+    (CSP, Bisection, the rule-based ABS): ``_handle(option)`` in the constructor,
+    ``_start(context)`` at the top of ``reset`` (the context kept, a fresh
+    :class:`~dcee_abs.control.signals.SpeedConditioner` as ``_sc``, the handler
+    reset), and ``step`` runs the controller's own ``_step`` behind its ``faults``
+    handler (or alone when that is None), adding the handler's record to ``_diag``."""
+
+    def _handle(self, option) -> None:
+        self.faults = fault_handler(option)
+        self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
+
+    @property
+    def diagnostics(self):
+        return self._diag
+
+    def _start(self, context: ControlContext) -> None:
+        self._ctx = context
+        self._sc = SpeedConditioner(context.vehicle, context.dt)
+        if self.faults is not None:
+            self.faults.reset(context)
 
     def step(self, measurement: Measurement) -> float:
         if self.faults is None:

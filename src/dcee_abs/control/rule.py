@@ -49,8 +49,7 @@ from typing import ClassVar
 import numpy as np
 
 from .base import ControlContext, Measurement
-from .fault_handling import FaultHandler, HandledSteps, fault_handler
-from .signals import SpeedConditioner
+from .fault_handling import FaultHandler, HandledSteps
 
 #: Phase numbers, as in the module doc.
 BUILD, HOLD, RELEASE, HOLD_ACC, BOOST, HOLD_BOOST, STEP = range(1, 8)
@@ -110,18 +109,10 @@ class RuleBasedABS(HandledSteps):
         self.step_size, self.step_period = float(step), float(step_period)
         self.recover_time = float(recover_time)
         self.accel_window = float(accel_window)
-        self.faults = fault_handler(fault_handling)
-        self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
-
-    @property
-    def diagnostics(self):
-        return self._diag
+        self._handle(fault_handling)
 
     def reset(self, context: ControlContext) -> None:
-        self._ctx = context
-        self._sc = SpeedConditioner(context.vehicle, context.dt)
-        if self.faults is not None:
-            self.faults.reset(context)
+        self._start(context)
         n = max(int(round(self.accel_window / context.dt)), 3)
         k = np.arange(n) - 0.5 * (n - 1)
         self._slope = k / (k @ k) / context.dt       # line fit: slope = w . readings [1/s]
