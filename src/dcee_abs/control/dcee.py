@@ -38,7 +38,7 @@ from ..estimation.prior import WORLD_PRIOR
 from ..estimation.rpf import check_particle_count
 from ..paper import DCEE_M, DCEE_SIGMA_F
 from ..road._kernels import slip
-from ..vehicle.actuator import parse_actuator
+from ..vehicle.actuator import IdealBrake, parse_actuator
 from ..road.tyre import U_FLOOR
 from . import _kernels as kernels
 from .fault_handling import NO_FAULT_RECORD, FaultHandler, fault_handler
@@ -254,7 +254,6 @@ class DCEEController:
             dead = getattr(self._brake, "dead", 0.0)
             self._arrival = int(np.ceil(dead / context.dt - 1e-9)) + 1   # periods to arrive
         self._applied = 0.0                  # the torque the wheel got, as far as it knows
-        self._noise_scale = np.ones(3)
         self._u = 0.0
         self._P: float | None = None
         self._gap_time = 0.0
@@ -265,10 +264,8 @@ class DCEEController:
         brake = self._brake
         if self.faults is not None:
             measurement = self.faults.check(measurement)
-            scale = self.faults.monitor.noise_scale
-            if not np.array_equal(scale, self._noise_scale):
-                f.widen_noise(scale)             # noisier sensors than the data sheet's
-                self._noise_scale = scale.copy()
+            if self.faults.monitor.noise_changed:
+                f.widen_noise(self.faults.monitor.noise_scale)   # noisier than the data sheet
         if brake is not None and measurement.k > 0:
             self._applied = brake.apply(measurement.u_prev)   # what the wheel got since
         if measurement.k == 0 or (self.faults is not None and self.faults.monitor.recalibrated):
@@ -305,6 +302,8 @@ class DCEEController:
     def _arriving(self, commands: np.ndarray) -> np.ndarray:
         """The torque each command gives the wheel in the first period it reaches it
         (after the brake's dead time), from the brake's present state [N m]."""
+        if isinstance(self._brake, IdealBrake):
+            return commands                  # (the torque is the command: no copy per candidate)
         return np.array([self._brake.preview(c, self._arrival) for c in commands])
 
     def _watch_gap(self, t: float, F_bar: float, F_star_bar: float) -> None:

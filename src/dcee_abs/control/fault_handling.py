@@ -172,7 +172,8 @@ class SensorMonitor:
         self._checked = [True, wheels, wheels]
         self.status = ["ok" if context.body_speed else "absent", "ok", "ok"]
         self.scale = [1.0, 1.0, 1.0]
-        self.noise_scale = np.ones(3)
+        self.noise_scale = [1.0, 1.0, 1.0]
+        self.noise_changed = False                # set in the period a noise ratio is found
         self.outliers = 0
         nan = math.nan
         self._last = [nan, nan, nan]             # last accepted raw reading
@@ -200,7 +201,7 @@ class SensorMonitor:
     def check(self, t: float, y) -> np.ndarray:
         """The measurement with untrusted readings made NaN and biased ones corrected."""
         dt, eps, nan = self._dt, 1e-12, math.nan
-        self.recalibrated = False
+        self.recalibrated = self.noise_changed = False
         self._k += 1
         raw = np.asarray(y, dtype=float).tolist()
         out = list(raw)
@@ -271,6 +272,7 @@ class SensorMonitor:
                 if self._noisy_for[i] >= self.agree_time - 1e-12 and self.status[i] == "ok":
                     self._declare(i, "noisy", t)
                     self.noise_scale[i] = ratio
+                    self.noise_changed = True
         h[0], h[1] = h[1], x
 
     def _start_vote(self, t: float, out: list) -> None:
