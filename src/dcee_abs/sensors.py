@@ -68,10 +68,19 @@ class ToothedWheelSensors:
     edge passes at every multiple of ``2 pi / teeth``.  The reading is the
     tooth angle over the time between the last two edges (each edge time
     interpolated within its period), held until the next edge: at 1 km/h on
-    a 48-tooth ring the edges are about 0.14 s apart.  Before the second edge,
-    and after the last edge longer ago than ``timeout``, the reading is that of
-    a standing wheel, 0.  Body speed: the Gaussian sensor of ``body`` (its U
-    reading only; ``SpeedSensors(body_speed=False)`` for none).
+    a 48-tooth ring the edges are about 0.14 s apart.  Once the next edge is
+    overdue the wheel has turned less than a tooth since the last one, and the
+    reading is that bound, one tooth over the time since the last edge (as an
+    ECU's wheel-speed channel reads it: a wheel that locks reads ever closer
+    to 0, where the held reading would claim its old speed).  A wheel at
+    constant speed is never overdue, so its reading is exact.  The car has
+    been rolling before the stop begins: at the first reading an edge has just
+    passed, one interval after the one before, and the reading is the wheel's
+    speed; after ``timeout`` without an edge the reading is that of a standing
+    wheel, 0.  (How sure a reading is, from its age:
+    :class:`~dcee_abs.control.signals.RingReadingVariance`.)  Body speed: the
+    Gaussian sensor of ``body`` (its U reading only;
+    ``SpeedSensors(body_speed=False)`` for none).
 
     Parameters
     ----------
@@ -105,7 +114,7 @@ class ToothedWheelSensors:
         self._omega = None                         # last true axle speeds [rad/s]
         self._angle = np.zeros(2)                  # ring angles [rad] since the start
         self._edges = [[], []]                     # times of the last two edges per axle
-        self._reading = np.zeros(2)
+        self._reading = np.full(2, np.nan)
 
     def describe(self) -> str:
         return f"toothed:teeth={self.teeth}"
@@ -115,7 +124,12 @@ class ToothedWheelSensors:
         y = self.body.measure(state, rng)
         omega = SpeedSensors.true_output(state)[1:]
         pitch = 2.0 * np.pi / self.teeth
-        if self._omega is not None:
+        if self._omega is None:                 # rolling before: an edge has just passed
+            for i in range(2):
+                if omega[i] > 0.0:
+                    self._edges[i] = [-pitch / omega[i], 0.0]
+                    self._reading[i] = omega[i]
+        else:
             t0, t1 = self._t, self._t + self.dt
             a0 = self._angle.copy()
             self._angle = a0 + 0.5 * (self._omega + omega) * self.dt
@@ -129,8 +143,12 @@ class ToothedWheelSensors:
                     del edges[:-2]
                     if len(edges) == 2:
                         self._reading[i] = pitch / (edges[1] - edges[0])
-                if self._edges[i] and t1 - self._edges[i][-1] > self.timeout:
+                edges = self._edges[i]
+                since = t1 - (edges[-1] if edges else 0.0)
+                if since > self.timeout:
                     self._reading[i] = 0.0
+                elif self._reading[i] * since > pitch:      # overdue: under a tooth since
+                    self._reading[i] = pitch / since
             self._t = t1
         self._omega = omega
         y[1:] = self._reading

@@ -537,3 +537,23 @@ def test_normalised_innovation_matches_the_plain_formula_and_skips_missing():
     q = nu[ok] @ np.linalg.solve(P[np.ix_(ok, ok)], nu[ok]) / 2 * 3
     assert normalised_innovation(v, w, y2, var) == pytest.approx(q, rel=1e-10)
     assert np.isnan(normalised_innovation(v, w, np.full(3, np.nan), var))
+
+
+def test_a_measurement_less_sure_than_the_data_sheet_weighs_as_a_wider_likelihood():
+    """``variance_scale`` (a toothed ring's old reading) is the likelihood with the
+    variances scaled, for this measurement only."""
+    from dcee_abs.estimation.likelihood import GaussianLikelihood
+    rng = np.random.default_rng(4)
+    states = rng.normal([20.0, 60.0, 66.0], 1.0, size=(50, 3))
+    y = np.array([20.3, 59.0, 66.4])
+    scale = np.array([1.0, 9.0, 2.0])
+    base = GaussianLikelihood()
+    wide = GaussianLikelihood(variance=tuple(np.asarray(base.variance) * scale))
+    assert np.allclose(base.log_likelihood(states, y, scale), wide.log_likelihood(states, y),
+                       rtol=1e-12)
+    f = RegularizedParticleFilter(n=200)
+    f.reset(y, np.random.default_rng(0))
+    f.step(y, 500.0, variance_scale=scale)
+    assert f._variance() == pytest.approx(np.asarray(base.variance) * scale)
+    f.step(y, 500.0)
+    assert f._variance() == pytest.approx(np.asarray(base.variance))   # this step only

@@ -43,8 +43,7 @@ def test_a_toothed_ring_reads_a_steady_wheel_exactly_and_holds_between_edges():
     rng = np.random.default_rng(0)
     readings = np.array([s.measure(state, rng)[1] for _ in range(200)])
     gap = 2 * np.pi / 48 / omega                        # about 21 ms between edges
-    assert np.all(readings[: int(gap / 1e-3)] == 0.0)   # no two edges yet: a standing wheel
-    assert readings[-1] == pytest.approx(omega, rel=1e-9)
+    assert np.allclose(readings, omega, rtol=1e-9)      # rolling before: exact from the start
     changes = np.count_nonzero(np.diff(readings))
     assert changes <= 200e-3 / gap + 1                  # held between edges
 
@@ -78,3 +77,58 @@ def test_toothed_rings_brake_in_closed_loop():
     from dcee_abs.sensors import ToothedWheelSensors
     r = simulate(make_controller("bisection"), "dry", 10.0, seed=0, sensors=ToothedWheelSensors())
     assert r.metrics.stopped
+
+
+
+def _ring_run(omegas, teeth=48, dt=1e-3):
+    """A wheel-speed history [rad/s] through a ring: ``(omega, reading)`` per period."""
+    from dcee_abs.sensors import ToothedWheelSensors
+    from dcee_abs.vehicle.plant import StateIndex
+    ring = ToothedWheelSensors(teeth=teeth, body=SpeedSensors(variance=(0.0, 0.0, 0.0)))
+    ring.reset(dt)
+    state, rng, out = np.zeros(11), np.random.default_rng(0), []
+    for w in omegas:
+        state[[StateIndex.OMEGA_1, StateIndex.OMEGA_2, StateIndex.OMEGA_3,
+               StateIndex.OMEGA_4]] = w
+        out.append((w, ring.measure(state, rng)[1]))
+    return np.array(out).T
+
+
+def test_a_ring_reading_of_a_locking_wheel_is_one_tooth_over_the_time_since_the_edge():
+    """A wheel braked from 40 rad/s to a stand at -400 rad/s^2 (stands from 0.1 s): the
+    reading never falls below the truth (a decelerating wheel's mean over the last
+    interval is above its speed now, and the overdue bound is an upper bound), and it
+    is one tooth over the time since the last edge, not the old speed held."""
+    dt = 1e-3
+    t = np.arange(700) * dt
+    w, reading = _ring_run(np.maximum(40.0 - 400.0 * t, 0.0))
+    seen = np.isfinite(reading)
+    assert np.all(reading[seen] >= w[seen] - 1e-9)
+    pitch = 2 * np.pi / 48
+    stand = (t > 0.2) & (reading > 0.0)
+    assert np.all(reading[stand] <= pitch / (t[stand] - 0.1) + 1e-9)
+    assert np.all(reading[stand] >= pitch / (t[stand] + dt))     # the last edge was after 0
+    assert stand.sum() > 300                                      # until the 0.5 s timeout
+    assert reading[-1] == 0.0                                     # past the 0.5 s timeout
+
+
+def test_a_ring_reading_is_less_sure_the_older_it_is_and_never_below_zero():
+    from dcee_abs.control.signals import RingReadingVariance
+
+    def fresh(speed):
+        return RingReadingVariance(48, 1e-3, 0.5).variance(0.0, speed)
+
+    var = [fresh(w) for w in (80.0, 40.0, 10.0)]
+    assert 0.5 < var[0] < var[1] < var[2]                    # slower wheel, older reading
+    age = 2 * np.pi / 48 / 40.0 + 0.5e-3                     # closed form at 40 rad/s
+    assert var[1] == pytest.approx(0.5 + (100.0 * age) ** 2, rel=1e-12)
+    assert fresh(0.3) == pytest.approx(0.5 + 0.3 ** 2, rel=1e-12)   # a locking wheel's bound
+    assert fresh(0.0) == 0.5 and np.isnan(fresh(np.nan))
+    # a wheel swinging at 1000 rad/s^2 (a torque step): its readings say so
+    ring = RingReadingVariance(48, 1e-3, 0.5)
+    ring.variance(0.000, 40.0)
+    swung = ring.variance(0.003, 37.0)
+    age = 2 * np.pi / 48 / 37.0 + 0.5e-3
+    assert swung == pytest.approx(0.5 + (1000.0 * age) ** 2, rel=1e-9)
+    with pytest.raises(ValueError, match="alpha"):
+        RingReadingVariance(48, 1e-3, 0.5, alpha=-1.0)

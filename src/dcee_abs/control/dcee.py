@@ -272,7 +272,9 @@ class DCEEController:
             post = f.reset(measurement.y, self._rng)     # (a bias found: start again)
         else:
             applied = self._applied if brake is not None else measurement.u_prev
-            post = f.step(measurement.y, applied, P=self._P)
+            m = self.faults.monitor if self.faults is not None else None
+            post = f.step(measurement.y, applied, P=self._P,
+                          variance_scale=None if m is None else m.variance_scale)
         u_prev = measurement.u_prev
         ps = f.particles
         idx = self._resampler.resample(post.weights, self._rng, self.M)

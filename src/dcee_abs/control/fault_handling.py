@@ -15,11 +15,11 @@ takes the controller's torque and returns the torque to send.
 * *stuck*: the very same reading for ``stuck_time``; a Gaussian sensor never
   repeats itself to the last bit, so a repeated reading is dropped at once;
   latched.  A toothed ring's reading is held between edges, so its wheel
-  signals pass through these checks and the outlier test unchanged.  (Tried
-  by hand, DCEE over the bound on dry / wet / snow, seed 0: passing the held
-  readings 1.23 / 1.18 / 1.03; dropping the repeats 1.31 / 1.06 / 1.04; also
-  passing one tooth over the time since the last edge when that is below the
-  held reading 1.33 / 1.28 / 1.07.  The ring wants its own model in the filter.)
+  signals pass through these checks and the outlier test unchanged; instead
+  :attr:`SensorMonitor.variance_scale` says, each period, how much less sure
+  each ring reading is than the data sheet's noise (its age and the wheel's
+  acceleration: :class:`~dcee_abs.control.signals.RingReadingVariance`), for
+  the filter's likelihood;
 * *outlier*: a reading further from the last accepted one than ``outlier_sigma``
   noise deviations plus what the car can do in between (deceleration of
   ``max_deceleration``, wheel acceleration of brake torque and peak friction
@@ -76,7 +76,7 @@ import numpy as np
 
 from ..vehicle._kernels import force_with_load_transfer
 from .base import ControlContext, Measurement
-from .signals import SpeedConditioner
+from .signals import RingReadingVariance, SpeedConditioner, ring_teeth
 
 #: Status of a signal and its code in the diagnostics.
 STATUS = {"ok": 0.0, "missing": 1.0, "stuck": 2.0, "implausible": 3.0, "disagree": 4.0,
@@ -168,8 +168,14 @@ class SensorMonitor:
         Fz = v.m * v.g * (v.lever_front + 1.6 * v.h) / (2.0 * v.L)
         wheel = (context.u_max + v.R * 1.6 * Fz) / v.I_w
         self._rate = [self.max_deceleration, wheel, self.max_deceleration / v.R]
-        wheels = not context.wheel_sensor.startswith("toothed")   # a ring's reading holds
+        teeth = ring_teeth(context.wheel_sensor)
+        wheels = teeth is None                    # a ring's reading holds
         self._checked = [True, wheels, wheels]
+        self._rings = [None] + [None if wheels else RingReadingVariance(
+            teeth, context.dt, float(context.noise_variance[i])) for i in (1, 2)]
+        #: Per measurement: each reading's variance over the data sheet's (toothed rings:
+        #: the age of the reading; None with sensors whose readings are all fresh).
+        self.variance_scale = None if wheels else [1.0, 1.0, 1.0]
         self.status = ["ok" if context.body_speed else "absent", "ok", "ok"]
         self.scale = [1.0, 1.0, 1.0]
         self.noise_scale = [1.0, 1.0, 1.0]
@@ -211,6 +217,10 @@ class SensorMonitor:
             if status in LATCHED:
                 out[i] = nan
                 continue
+            ring = self._rings[i]
+            if ring is not None:                 # how old the ring's reading is
+                var = ring.variance(t, x)
+                self.variance_scale[i] = var / ring.sheet if ring.sheet > 0 and var == var else 1.0
             if not math.isfinite(x):
                 self._absent[i] += dt
                 self._same[i] = 0.0

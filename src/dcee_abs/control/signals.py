@@ -120,10 +120,14 @@ class SpeedConditioner:
             if self._wf_prev is not None:  # over the time since the last wheel sample
                 self.domega_f = self.lp_dwf.filter((wf - self._wf_prev) / self._since)
             self._wf_prev, self._since = wf, 0.0
-        else:
-            wf = self.lp_wf.value if self.lp_wf.value is not None else math.nan
+        elif self.lp_wf.value is not None and math.isfinite(self.lp_wf.value):
+            wf = self.lp_wf.value
+        else:                            # no wheel reading yet: the car starts rolling freely
+            wf = self.U / v.R
         self.omega_f = wf
-        self.kappa = slip(wf, self.U, v.R, U_FLOOR)                   # eq. (9)
+        # Eq. (9); before any speed is read (toothed rings and no body-speed sensor, in
+        # the first periods) the car rolls freely as it starts.
+        self.kappa = slip(wf, self.U, v.R, U_FLOOR) if math.isfinite(wf + self.U) else 0.0
         self.kappa_smooth = self.lp_kappa.filter(self.kappa)
         # Eq. (6): R F_x = T - I_w domega/dt with T = -u (brake) on the front wheel.
         Fx_raw = (-u_prev - v.I_w * self.domega_f) / v.R
@@ -142,3 +146,73 @@ class SpeedConditioner:
     def decel(self) -> float:
         """Deceleration of the car from the front tyre force [m/s^2] (front-only braking)."""
         return -2.0 * self.Fx / self.vehicle.m
+
+
+def ring_teeth(wheel_sensor: str) -> int | None:
+    """Teeth of a toothed ring from its text (``"toothed:teeth=N"``, 48 when not
+    given), None for any other wheel sensor."""
+    name, _, rest = wheel_sensor.partition(":")
+    if name.strip() != "toothed":
+        return None
+    key, _, value = rest.partition("=")
+    return int(value) if key.strip() == "teeth" else 48
+
+
+class RingReadingVariance:
+    """How sure one toothed ring's reading is: its variance [rad^2/s^2], period by period.
+
+    A ring's reading (:class:`~dcee_abs.sensors.ToothedWheelSensors`) is exact
+    but old: the wheel's mean speed over the last tooth interval
+    ``T = p / speed`` (``p = 2 pi / teeth``), held until the next edge, so it
+    was true between ``T / 2`` and ``3 T / 2`` (plus the period it is sampled
+    in) ago, ``T + dt / 2`` on average; or, when the next edge is overdue, one
+    tooth over the time since the last, which is again ``p / speed``.  Its
+    error is the wheel's change over that age: its acceleration times the
+    age.  The acceleration is the larger of ``alpha`` and the one the last two
+    distinct readings show (a brake torque step swings a wheel at a thousand
+    rad/s^2 for a few periods, when a reading 3 ms old is 3 rad/s off).  The
+    variance is the data sheet's plus ``min(acceleration age, speed)^2`` (a
+    wheel speed is never below 0, so a small reading of a locking wheel is
+    surely small).
+
+    Parameters
+    ----------
+    teeth : int
+        Teeth on the ring.
+    dt : float
+        Control period [s].
+    variance : float
+        The data sheet's variance of a wheel-speed reading [rad^2/s^2].
+    alpha : float
+        Least wheel acceleration that sets the error of an old reading
+        [rad/s^2]: 100 is this car's front wheel at about 30 m/s^2 of
+        circumferential acceleration, typical of an ABS cycle.
+    """
+
+    def __init__(self, teeth: int, dt: float, variance: float, alpha: float = 100.0) -> None:
+        if not (teeth >= 1 and dt > 0 and variance >= 0 and alpha >= 0):
+            raise ValueError(f"teeth {teeth!r} >= 1, dt {dt!r} > 0, variance {variance!r} >= 0 "
+                             f"and alpha {alpha!r} >= 0 needed")
+        self.pitch = 2.0 * math.pi / teeth
+        self.dt, self.sheet, self.alpha = float(dt), float(variance), float(alpha)
+        self.reset()
+
+    def reset(self) -> None:
+        self._last = math.nan        # last distinct reading [rad/s]
+        self._t_last = 0.0           # when it came [s]
+        self._rate = 0.0             # the wheel acceleration the readings show [rad/s^2]
+
+    def variance(self, t: float, speed: float) -> float:
+        """The variance of ``speed`` [rad/s], the reading at ``t`` [s] (NaN: NaN; 0, a
+        standing wheel: the data sheet's)."""
+        if not math.isfinite(speed):
+            return math.nan
+        if speed != self._last:
+            if math.isfinite(self._last):
+                self._rate = abs(speed - self._last) / max(t - self._t_last, self.dt)
+            self._last, self._t_last = speed, t
+        if speed <= 0.0:
+            return self.sheet
+        age = self.pitch / speed + 0.5 * self.dt
+        spread = min(max(self.alpha, self._rate) * age, speed)
+        return self.sheet + spread * spread

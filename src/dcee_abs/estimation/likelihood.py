@@ -32,7 +32,8 @@ class GaussianLikelihood:
         """Mask of the finite components of ``y``."""
         return np.isfinite(np.asarray(y, dtype=float))
 
-    def log_likelihood(self, states: np.ndarray, y: np.ndarray) -> np.ndarray:
+    def log_likelihood(self, states: np.ndarray, y: np.ndarray,
+                       scale: np.ndarray | None = None) -> np.ndarray:
         """``log p(y | x_i)`` up to a constant, per particle.
 
         Parameters
@@ -41,14 +42,19 @@ class GaussianLikelihood:
             Particle states ``[U, omega_f, omega_r]``.
         y : ndarray (3,)
             Measurement; non-finite components are skipped.
+        scale : ndarray (3,), optional
+            This measurement's variances as multiples of :attr:`variance` (a
+            reading the sensor itself knows to be less sure, such as an old
+            toothed-ring reading) [-].
 
         Returns
         -------
         ndarray (n,)
         """
         out = np.empty(states.shape[0])
+        inv_var = self._inv_var if scale is None else self._inv_var / scale
         kernels.gaussian_log_likelihood(np.asarray(states, dtype=float),
-                                        np.asarray(y, dtype=float), self._inv_var, out)
+                                        np.asarray(y, dtype=float), inv_var, out)
         return out
 
     @cached_property

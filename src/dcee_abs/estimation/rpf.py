@@ -228,6 +228,7 @@ class RegularizedParticleFilter:
         self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
         self._resets = 0
         self._missing = 0
+        self._scale = None                         # this measurement's variance scale
 
     @property
     def diagnostics(self) -> dict[str, float]:
@@ -247,6 +248,7 @@ class RegularizedParticleFilter:
         from its rolling rear wheels); at least one speed must be measured.
         """
         self._rng = rng
+        self._scale = None
         self._resets = 0
         self._reset_requested = False
         self._active_prior = self.prior
@@ -262,7 +264,8 @@ class RegularizedParticleFilter:
         self.particles = ParticleSet.uniform(self.prior.sample(centre, self.n, rng))
         return self._update(y0, P=float("nan"), reset=False)
 
-    def step(self, y: np.ndarray, u_prev: float, P: float | None = None) -> Posterior:
+    def step(self, y: np.ndarray, u_prev: float, P: float | None = None,
+             variance_scale=None) -> Posterior:
         """One measurement ``y`` = [U, omega_f, omega_r] after torque ``u_prev`` [N m].
 
         Parameters
@@ -274,7 +277,14 @@ class RegularizedParticleFilter:
         P : float, optional
             Predicted force-tracking-error variance ``P_{k|k-1}`` [N^2] for the
             retrogressive trigger; computed from the particles when not given.
+        variance_scale : sequence of 3 floats, optional
+            This measurement's noise variances as multiples of the likelihood's
+            (a toothed ring's old reading is less sure than a fresh one:
+            :class:`~dcee_abs.control.signals.ToothedRingReading`) [-]; in the
+            gate, the weights and the move.
         """
+        self._scale = (None if variance_scale is None
+                       else np.maximum(np.asarray(variance_scale, dtype=float), 1e-12))
         ps = self.particles
         ps.values = self.model.predict(ps.values, u_prev, self._rng)
         y = self._gated(np.asarray(y, dtype=float))
@@ -289,7 +299,7 @@ class RegularizedParticleFilter:
         if not reset and self.trigger is not None:
             reset = self.trigger.fires(
                 P, values=ps.values, weights=self._w, y=np.asarray(y, dtype=float),
-                variance=np.asarray(self.likelihood.variance))
+                variance=self._variance())
         if reset:
             ps.values[:, 3:] = self._active_prior.sample_params(self.n, self._rng)
             ps.log_weights[:] = 0.0
@@ -319,8 +329,7 @@ class RegularizedParticleFilter:
         if self.gate is None:
             return y
         z = np.empty(3)
-        kernels.component_innovations(self.particles.values, self._w, y,
-                                      np.asarray(self.likelihood.variance, dtype=float), z)
+        kernels.component_innovations(self.particles.values, self._w, y, self._variance(), z)
         out = y
         for j in range(3):
             if abs(z[j]) > self.gate and self._rejected_run[j] < self.gate_run:
@@ -332,6 +341,11 @@ class RegularizedParticleFilter:
             elif abs(z[j]) <= self.gate:         # (false for NaN: a missing sample)
                 self._rejected_run[j] = 0
         return out
+
+    def _variance(self) -> np.ndarray:
+        """This measurement's noise variances [m^2/s^2, rad^2/s^2, rad^2/s^2]."""
+        v = np.asarray(self.likelihood.variance, dtype=float)
+        return v if self._scale is None else v * self._scale
 
     def widen_noise(self, scale) -> None:
         """Take the measurement noise variances as ``scale`` (3 factors >= 1) times the
@@ -353,7 +367,7 @@ class RegularizedParticleFilter:
         resampled, acceptance = False, 0.0
         w = np.empty(self.n)
         if usable.any():
-            loglik = self.likelihood.log_likelihood(ps.values[:, :3], y)
+            loglik = self.likelihood.log_likelihood(ps.values[:, :3], y, self._scale)
             if self.health.update(float(loglik.max()), int(usable.sum())):
                 self._widen = self.wide_prior is not None
             n_eff = kernels.reweight(ps.log_weights, loglik, w)
@@ -401,7 +415,7 @@ class RegularizedParticleFilter:
             return float(keep.mean())
 
         def log_target(x):
-            return self.likelihood.log_likelihood(x[:, :3], y)
+            return self.likelihood.log_likelihood(x[:, :3], y, self._scale)
 
         # The resampled particles' own likelihood is their parents' (same states).
         ps.values, accepted = self.move.move(values, proposals, log_target, self._rng,
