@@ -286,3 +286,13 @@ def test_a_road_that_returns_something_else_is_named():
 
     with pytest.raises(InputError, match="surfaces_at returned 'dry'"):
         simulate(make_controller("oracle"), Odd(), 5.0)
+
+
+def test_run_brakes_all_four_wheels(capsys):
+    assert main(["run", "--speed", "10", "--controller", "oracle", "--json",
+                 "--brakes", "all"]) == 0
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["brakes"] == "all" and obj["stopped"]
+    assert 0.99 < obj["distance_ratio"] < 1.02        # the four-wheel bound
+    assert main(["run", "--speed", "10", "--controller", "oracle", "--brakes", "rear"]) == 2
+    assert "brakes" in capsys.readouterr().err

@@ -129,6 +129,21 @@ def _build_parser() -> argparse.ArgumentParser:
     ty.add_argument("--out", metavar="DIR", help="write tyre.png and tyre.md there")
     ty.add_argument("--json", action="store_true", help="print one JSON object")
 
+    cer = sub.add_parser("certify", help="the UN R13-H Annex 6 anti-lock tests, simulated "
+                                         "(SPEC 13), with FMVSS 135's lock rule")
+    cer.add_argument("--controller", default="dcee",
+                     help=f"brake controller: {', '.join(sorted(CONTROLLERS))} (default dcee)")
+    cer.add_argument("--brakes", choices=("front", "all"), default="all",
+                     help="the braked wheels (default all, as the tests are made)")
+    cer.add_argument("--actuator", metavar="BRAKE", default="ideal",
+                     help="ideal (default) or hydraulic[:tau=S,dead=S,rate=NM_PER_S]")
+    cer.add_argument("--out", metavar="DIR", help="write report.md, report.html and the plots")
+    cer.add_argument("--json", action="store_true",
+                     help="print one JSON object (per test its values, epsilon where it "
+                          "applies, and pass); the exit status is 0 only if all passed")
+    cer.add_argument("--workers", type=_positive_int("workers", 1), default=None,
+                     help="processes (default: one per core)")
+
     run = sub.add_parser("run", help="one straight-line braking manoeuvre")
     run.add_argument("--controller", default="oracle",
                      help=f"brake controller: {', '.join(sorted(CONTROLLERS))} (default oracle)")
@@ -169,6 +184,9 @@ def _build_parser() -> argparse.ArgumentParser:
                      help="the brake between command and wheel: ideal (default), hydraulic "
                           "(tau 10 ms, dead time 2 ms, 30000 N m/s) or "
                           "hydraulic:tau=S,dead=S,rate=NM_PER_S")
+    run.add_argument("--brakes", choices=("front", "all"), default="front",
+                     help="the braked wheels: front (the paper's, default) or all four "
+                          "(the bound is then the four-wheel one)")
     run.add_argument("--out", metavar="DIR", help="write run.png, the time series and summary.json")
     run.add_argument("--format", choices=("csv", "parquet"), default="csv",
                      help="time-series format with --out (default csv; parquet needs pandas, "
@@ -247,7 +265,8 @@ def _cmd_run(args) -> int:
     show_progress = not args.json and sys.stderr.isatty()
     progress = _progress_printer(args.speed) if show_progress else None
     result = simulate(controller, road, args.speed, seed=args.seed, observer=observer,
-                      actuator=actuator, sensors=sensors, progress=progress)
+                      actuator=actuator, sensors=sensors, progress=progress,
+                      brakes=args.brakes)
     if show_progress:
         sys.stderr.write("\r" + " " * 60 + "\r")
     summary = result.summary()
@@ -289,6 +308,38 @@ def _cmd_bench(args, argv) -> int:
                   {**os.environ, **pinned})
     from .experiments.bench import main as bench_main
     return bench_main(as_json=args.json)
+
+
+def _cmd_certify(args) -> int:
+    from .experiments import certify as cert
+    from .io import prepare_out_dir
+    if args.controller not in CONTROLLERS:
+        raise InputError(f"unknown controller {args.controller!r}: choose from "
+                         f"{', '.join(sorted(CONTROLLERS))}")
+    actuator = parse_actuator(args.actuator).describe()
+    out = prepare_out_dir(args.out) if args.out else None
+    if not args.json:
+        print(f"certify: {args.controller}, brakes {args.brakes}, {actuator}: the k tests "
+              "(ABS off, 8 searches of about 15 short runs), then 19 ABS runs ...",
+              file=sys.stderr)
+    tests = cert.certify(args.controller, args.brakes, actuator, args.workers)
+    passed = all(t["pass"] for t in tests)
+    if args.json:
+        print(cert.dumps(cert.summary_object(tests, args.controller, args.brakes, actuator)))
+    else:
+        width = max(len(t["name"]) for t in tests)
+        for t in tests:
+            vals = ", ".join(f"{k} {cert._fmt(v)}" for k, v in t["values"].items())
+            eps = f"epsilon {cert._fmt(t['epsilon'])}, " if "epsilon" in t else ""
+            print(f"{'PASS' if t['pass'] else 'FAIL'}  {t['name']:<{width}}  "
+                  f"{t['paragraph']}: {eps}{vals}")
+        print(f"all passed: {'yes' if passed else 'no'}.  {cert.NOTE_U}")
+    if out is not None:
+        written = cert.report(tests, args.controller, args.brakes, actuator, out)
+        if not args.json:
+            print("wrote " + ", ".join(str(p) for p in written if p.suffix != ".png")
+                  + f" and {sum(p.suffix == '.png' for p in written)} plots")
+    return 0 if passed else 1
 
 
 def _cmd_sweep(args) -> int:
@@ -457,7 +508,8 @@ def _summary_table(s) -> str:
         ("controller", s["controller"]),
         ("surface", s["surface"]),
         ("initial speed", f"{s['v0_mps']:g} m/s (seed {s['seed']})"),
-        ("brake", s.get("actuator", "ideal")),
+        ("brake", s.get("actuator", "ideal")
+         + (", all four wheels" if s.get("brakes", "front") == "all" else "")),
         *([("sensors", s["sensors"])] if s.get("sensors", "gaussian") != "gaussian" else []),
         *([("sensor faults", s["faults"])] if s.get("faults") else []),
         *([("fault handling", _fault_text(s["fault_handling"]))]
@@ -503,6 +555,8 @@ def _dispatch(args, argv) -> int:
         return _cmd_bench(args, argv)
     if args.command == "tyre":
         return _cmd_tyre(args)
+    if args.command == "certify":
+        return _cmd_certify(args)
     if args.command == "sweep-report":
         from .experiments.sweep import sweep_report
         written = sweep_report(args.dir)

@@ -35,6 +35,7 @@ alone (this is how the Gymnasium wrapper hands in ``self.np_random``).
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
@@ -42,7 +43,7 @@ import numpy as np
 
 from .control.base import TruthSnapshot
 from .errors import InputError
-from .metrics import LOCK_MIN_SPEED, LOCK_SLIP, BrakingBound, stopping_bound
+from .metrics import LOCK_MIN_SPEED, LOCK_SLIP, BrakingBound, check_brakes, stopping_bound
 from .road.schedule import as_road
 from .sensors import SpeedSensors
 from .vehicle.actuator import parse_actuator
@@ -74,6 +75,21 @@ def as_measurement(y) -> np.ndarray:
     if out.shape != (3,):
         raise ValueError(f"sensors returned {y!r}: not three numbers [U, omega_f, omega_r]")
     return out
+
+
+def torque_pair(torque) -> tuple[float, float]:
+    """``(front, rear)`` [N m] from one torque (the front wheels only) or a pair of
+    them; ``ValueError`` naming the value for anything else (see :func:`torque_value`)."""
+    if np.ndim(torque) == 1 and not isinstance(torque, (str, bytes)):
+        try:
+            items = list(torque)
+        except TypeError:
+            items = []
+        if len(items) != 2:
+            raise ValueError(f"brake torque {torque!r} is not a finite real number (front "
+                             "wheels) or a pair of them (front, rear) [N m]")
+        return torque_value(items[0]), torque_value(items[1])
+    return torque_value(torque), 0.0
 
 
 def torque_value(torque) -> float:
@@ -164,7 +180,12 @@ class BrakingEnv:
     actuator : IdealBrake, HydraulicBrake or str, optional
         Between the commanded torque and the wheel
         (:mod:`~dcee_abs.vehicle.actuator`; default the paper's ideal brake;
-        text such as ``"hydraulic:tau=0.01"`` is parsed).
+        text such as ``"hydraulic:tau=0.01"`` is parsed).  With all brakes each
+        axle has its own, alike.
+    brakes : {"front", "all"}
+        The braked wheels: the paper's front axle (default), or all four (SPEC
+        13); ``step`` then takes ``(front, rear)`` torques, and the bound is the
+        four-wheel one.
 
     Attributes
     ----------
@@ -188,7 +209,8 @@ class BrakingEnv:
 
     def __init__(self, road="dry", v0: float = 20.0, *, vehicle: VehicleParams | None = None,
                  sensors: SpeedSensors | None = None, dt: float = DT, substep: float = 1e-4,
-                 v_stop: float = V_STOP, t_max: float | None = None, actuator=None) -> None:
+                 v_stop: float = V_STOP, t_max: float | None = None, actuator=None,
+                 brakes: str = "front") -> None:
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
             raise InputError(f"control period {dt!r} s must be a finite number > 0")
         if not (isinstance(v_stop, (int, float)) and math.isfinite(v_stop) and v_stop >= 0):
@@ -199,6 +221,9 @@ class BrakingEnv:
         self.vehicle = vehicle or VehicleParams()
         self.sensors = sensors or SpeedSensors()
         self.actuator = parse_actuator(actuator if actuator is not None else "ideal")
+        self.brakes = check_brakes(brakes)
+        #: The rear axle's brake (alike; unused with front-only braking).
+        self.rear_actuator = copy.deepcopy(self.actuator)
         self.dt = float(dt)
         self.substep = substep
         self.v_stop = float(v_stop)
@@ -219,7 +244,8 @@ class BrakingEnv:
         _checked_surfaces(road, 0.0, 0.0, -self.vehicle.L)
         self.road = road
         self.v0 = float(v0)
-        self.bound: BrakingBound = stopping_bound(road, self.v0, self.v_stop, self.vehicle)
+        self.bound: BrakingBound = stopping_bound(road, self.v0, self.v_stop, self.vehicle,
+                                                  self.brakes)
         t_max = self._t_max_given
         self.t_max = 3.0 * self.bound.time + 2.0 if t_max is None else float(t_max)
         steps = math.ceil(self.t_max / self.dt) + 1
@@ -267,9 +293,10 @@ class BrakingEnv:
         self.t = 0.0
         self.state = self.plant.initial_state(self.v0)
         self.actuator.reset(self.dt, self.u_max)
+        self.rear_actuator.reset(self.dt, self.u_max)
         if callable(getattr(self.sensors, "reset", None)):
             self.sensors.reset(self.dt)                  # sensors with a clock (faults)
-        self.u_prev = 0.0
+        self.u_prev = self.u_prev_rear = 0.0
         self.stop_time = self.stop_distance = None
         self._sample()
         return self.measurement, {"t": 0.0, "k": 0}
@@ -277,6 +304,10 @@ class BrakingEnv:
     def step(self, torque: float) -> tuple[np.ndarray, float, bool, bool, dict]:
         """Command ``torque`` [N m per front wheel] for one period (the actuator
         turns it into the torque the wheel gets, :attr:`u_prev`); measure the new state.
+
+        With ``brakes="all"``, ``torque`` may be ``(front, rear)`` [N m per wheel of
+        each axle] (the rear's applied torque is :attr:`u_prev_rear`); one number
+        brakes the front wheels only.  A rear torque on a front-only car is an error.
 
         Returns
         -------
@@ -290,10 +321,15 @@ class BrakingEnv:
         info : dict
             ``t`` [s], ``k``, and at the stop ``stop_time_s`` [s], ``stop_distance_m`` [m].
         """
-        command = min(max(torque_value(torque), 0.0), self.u_max)
-        u = self.actuator.apply(command)                 # the torque the wheel gets
+        front, rear = torque_pair(torque)
+        if rear != 0.0 and self.brakes == "front":
+            raise ValueError(f"rear brake torque {rear!r} N m on a car that brakes the front "
+                             "wheels only (brakes='front')")
+        u = self.actuator.apply(min(max(front, 0.0), self.u_max))   # what the wheel gets
+        u_rear = (self.rear_actuator.apply(min(max(rear, 0.0), self.u_max))
+                  if self.brakes == "all" else 0.0)
         s, t, dt = self.state, self.t, self.dt
-        s_next = self.plant.step(t, s, u, dt)
+        s_next = self.plant.step(t, s, u, dt, u_rear)
         if not np.all(np.isfinite(s_next)):
             raise RuntimeError(f"plant state became non-finite at t={t:.4f} s")
         self.k += 1
@@ -307,7 +343,7 @@ class BrakingEnv:
                                        + frac * (s_next[StateIndex.X] - s[StateIndex.X]))
             info["stop_time_s"], info["stop_distance_m"] = self.stop_time, self.stop_distance
         truncated = not terminated and (self.k * dt >= self.t_max or self.k >= self.max_steps)
-        self.state, self.t, self.u_prev = s_next, self.k * dt, u
+        self.state, self.t, self.u_prev, self.u_prev_rear = s_next, self.k * dt, u, u_rear
         self._sample()
         return self.measurement, self._reward(), terminated, truncated, info
 
@@ -316,7 +352,9 @@ class BrakingEnv:
         """Outputs, front surface and measurement of the current state."""
         s = self.state
         pair = _checked_surfaces(self.road, self.t, *self.plant.road_positions(s))
-        self.outputs: PlantOutputs = self.plant.evaluate(self.t, s, self.u_prev)
+        self.outputs: PlantOutputs = self.plant.evaluate(self.t, s, self.u_prev,
+                                                         self.u_prev_rear)
+        self.rear_surface = pair[1]
         self.front_surface = pair[0]
         self.measurement = as_measurement(self.sensors.measure(s, self.streams.sensors))
 
@@ -340,4 +378,7 @@ class BrakingEnv:
         return TruthSnapshot(U=float(s[StateIndex.U]), V_front=float(out.V[0]),
                              dV_front=float(dV), omega_front=float(s[StateIndex.OMEGA_1]),
                              kappa_front=float(out.kappa[0]), Fz_front=float(out.Fz[0]),
-                             Fx_front=float(out.Fx[0]), surface_front=self.front_surface)
+                             Fx_front=float(out.Fx[0]), surface_front=self.front_surface,
+                             V_rear=float(out.V[2]), omega_rear=float(s[StateIndex.OMEGA_3]),
+                             kappa_rear=float(out.kappa[2]), Fz_rear=float(out.Fz[2]),
+                             Fx_rear=float(out.Fx[2]), surface_rear=self.rear_surface)

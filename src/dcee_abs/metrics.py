@@ -10,6 +10,13 @@ quasi-static load transfer: the front tyres at peak friction ``mu*`` carry
 and, on a changing road, the same piecewise in time or distance.  Rear tyres and
 wheel inertia are left out; the suspension transient can briefly beat the
 quasi-static load, so a ratio a hair below 1 is possible.
+
+With four-wheel braking (``brakes="all"``, SPEC 13) both axles are at their
+peak, ``m a = mu*_f F_zf(a) + mu*_r F_zr(a)``: on one surface whose curve is
+the same at every load, ``a* = mu* g``.  On a road that changes in distance
+the surface under the front axle is taken for both (the rear axle meets a
+change ``L`` later: for a few tenths of a second around a change the bound is
+off by what that axle's share would have gained or lost).
 """
 
 from __future__ import annotations
@@ -32,47 +39,63 @@ LOCK_MIN_SPEED = 2.0
 FMVSS_LOCK_SPEED = 15.0 / 3.6
 
 
-def decel_bound(mu_peak: float, vehicle: VehicleParams) -> float:
-    """Largest steady deceleration with front-only braking [m/s^2].
+#: Which wheels brake: the paper's front axle, or all four (SPEC 13).
+BRAKES = ("front", "all")
+
+
+def check_brakes(brakes) -> str:
+    """``brakes`` if it is one of :data:`BRAKES`; ``InputError`` naming it otherwise."""
+    if brakes not in BRAKES:
+        raise InputError(f"brakes {brakes!r}: give front (the paper's) or all")
+    return brakes
+
+
+def decel_bound(mu_peak: float, vehicle: VehicleParams, brakes: str = "front") -> float:
+    """Largest steady deceleration [m/s^2] with front-only or four-wheel braking.
 
     Parameters
     ----------
     mu_peak : float
         Peak friction coefficient of the surface under the front axle [-].
     vehicle : VehicleParams
+    brakes : {"front", "all"}
+        The braked wheels (``"all"``: both axles at ``mu_peak``, ``a* = mu_peak g``).
     """
     v = vehicle
     if not mu_peak * v.h < v.L:
         raise InputError(f"peak friction {mu_peak:g} would tip the car over (mu h / L >= 1)")
-    # The front axle alone at -mu_peak, its load transferred (vehicle._kernels).
-    F_X = force_with_load_transfer(-mu_peak, 0.0, v.m * v.g, v.lever_front, v.lever_rear,
+    # The braked axles at -mu_peak, the load transferred (vehicle._kernels).
+    rear = -mu_peak if check_brakes(brakes) == "all" else 0.0
+    F_X = force_with_load_transfer(-mu_peak, rear, v.m * v.g, v.lever_front, v.lever_rear,
                                    v.L, v.h)
     return -F_X / v.m
 
 
-def surface_decel_bound(surface, vehicle: VehicleParams) -> float:
-    """:func:`decel_bound` on ``surface`` [m/s^2], its peak friction at the front load.
+def surface_decel_bound(surface, vehicle: VehicleParams, brakes: str = "front") -> float:
+    """:func:`decel_bound` on ``surface`` [m/s^2], its peak friction at the axle loads.
 
     For a surface whose curve is the same at every load this is
-    ``decel_bound(surface.peak_friction)``.  For a load-dependent one (a ``.tir``
-    tyre) the front load and the peak friction at that load depend on each
-    other: ``m a = 2 mu*(F_zf(a)) F_zf(a)`` with the quasi-static front tyre
-    load ``F_zf(a)`` at ``F_X = -m a``, solved for ``a`` (Brent's method, to
-    1e-10 relative).
+    ``decel_bound(surface.peak_friction, vehicle, brakes)``.  For a
+    load-dependent one (a ``.tir`` tyre) the loads and the peak friction at
+    them depend on each other: ``m a = 2 mu*(F_zf(a)) F_zf(a)`` (front only;
+    plus ``2 mu*(F_zr(a)) F_zr(a)`` with all brakes) with the quasi-static tyre
+    loads at ``F_X = -m a``, solved for ``a`` (Brent's method, to 1e-10
+    relative).
     """
     if not getattr(surface, "load_dependent", False):
-        return decel_bound(surface.peak_friction, vehicle)
+        return decel_bound(surface.peak_friction, vehicle, brakes)
+    four = check_brakes(brakes) == "all"
     from scipy.optimize import brentq
     v = vehicle
     mg = v.m * v.g
 
-    def front_load(a):
-        return quasi_static_tyre_loads(-v.m * a, mg, v.lever_front, v.lever_rear, v.h,
-                                       0.5 / v.L)[0]
-
-    def residual(a):                 # braking force the front tyres offer, minus m a
-        Fz = front_load(a)
-        return 2.0 * surface.peak_at(Fz)[1] * Fz - v.m * a
+    def residual(a):                 # braking force the braked tyres offer, minus m a
+        Fzf, Fzr = quasi_static_tyre_loads(-v.m * a, mg, v.lever_front, v.lever_rear, v.h,
+                                           0.5 / v.L)
+        offered = 2.0 * surface.peak_at(Fzf)[1] * Fzf
+        if four:
+            offered += 2.0 * surface.peak_at(Fzr)[1] * Fzr
+        return offered - v.m * a
 
     hi = v.g
     while residual(hi) > 0:          # more grip than 1 g: widen the bracket
@@ -98,8 +121,10 @@ class BrakingBound:
     time: float
 
 
-def stopping_bound(road: Road, v0: float, v_stop: float, vehicle: VehicleParams) -> BrakingBound:
-    """Shortest stop from ``v0`` to ``v_stop`` [m/s] on ``road``, piecewise exact.
+def stopping_bound(road: Road, v0: float, v_stop: float, vehicle: VehicleParams,
+                   brakes: str = "front") -> BrakingBound:
+    """Shortest stop from ``v0`` to ``v_stop`` [m/s] on ``road``, piecewise exact,
+    braking the front wheels (the paper's) or all four (``brakes="all"``).
 
     The roads of :mod:`~dcee_abs.road.schedule` (one surface, changes in time or
     in distance) are solved in closed form, segment by segment (for a change in
@@ -109,13 +134,13 @@ def stopping_bound(road: Road, v0: float, v_stop: float, vehicle: VehicleParams)
     if v0 <= v_stop:
         return BrakingBound(0.0, 0.0)
     if not isinstance(road, ChangingRoad):
-        return _integrated_bound(road, v0, v_stop, vehicle)
+        return _integrated_bound(road, v0, v_stop, vehicle, brakes)
     t = x = 0.0
     v = v0
     in_time = road.unit == "s"
     ends = (*road.changes, math.inf)
     for surface, end in zip(road.surfaces, ends):
-        a = surface_decel_bound(surface, vehicle)
+        a = surface_decel_bound(surface, vehicle, brakes)
         if in_time:
             if v - a * (end - t) <= v_stop:            # stops on this segment
                 return BrakingBound(x + (v ** 2 - v_stop ** 2) / (2 * a), t + (v - v_stop) / a)
@@ -129,12 +154,12 @@ def stopping_bound(road: Road, v0: float, v_stop: float, vehicle: VehicleParams)
     raise AssertionError("unreachable: the last segment has no end")
 
 
-def _integrated_bound(road, v0, v_stop, vehicle, h=1e-4, t_max=600.0):
+def _integrated_bound(road, v0, v_stop, vehicle, brakes="front", h=1e-4, t_max=600.0):
     t = x = 0.0
     v = v0
     while t < t_max:
         front, _ = road.surfaces_at(t, x, x - vehicle.L)
-        a = surface_decel_bound(front, vehicle)
+        a = surface_decel_bound(front, vehicle, brakes)
         if v - a * h <= v_stop:
             tau = (v - v_stop) / a
             return BrakingBound(x + v * tau - 0.5 * a * tau ** 2, t + tau)
@@ -161,10 +186,11 @@ class RunMetrics:
     peak_abs_slip, mean_abs_slip : float
         Largest and mean front slip magnitude while braking [-].
     wheel_lock_s : float
-        Time with front ``|kappa| > 0.5`` while ``U > 2 m/s`` [s].
+        Time with a wheel at ``|kappa| > 0.5`` while ``U > 2 m/s`` [s] (the front
+        wheels, or a rear one when the rear brakes too).
     wheel_lock_longest_s : float
-        Longest continuous time with front ``|kappa| > 0.5`` while ``U > 15 km/h``
-        [s] (SPEC 11; FMVSS 135 allows 0.1 s).
+        Longest continuous time with a wheel at ``|kappa| > 0.5`` while
+        ``U > 15 km/h`` [s] (SPEC 11; FMVSS 135 allows 0.1 s).
     friction_utilisation_mean : float
         Mean of ``|F_x,front| / (mu_peak F_z,front)`` while braking [-].
     bound_distance_m, bound_time_s : float
@@ -208,7 +234,9 @@ def compute_metrics(signals: dict[str, np.ndarray], dt: float, v0: float, v_stop
     U = signals["U"]
     braking = U > v_stop
     kappa = np.abs(signals["kappa_front"][braking])
-    locked = (np.abs(signals["kappa_front"]) > LOCK_SLIP) & (U > LOCK_MIN_SPEED)
+    # A wheel of either axle past the lock slip (the rear wheels only lock when braked).
+    slip = np.maximum(np.abs(signals["kappa_front"]), np.abs(signals["kappa_rear"]))
+    locked = (slip > LOCK_SLIP) & (U > LOCK_MIN_SPEED)
     peak = signals["peak_front"][braking]
     util = np.abs(signals["Fx_front"][braking]) / np.where(peak > 0, peak, np.inf)
     stopped = stop_time is not None
@@ -220,8 +248,7 @@ def compute_metrics(signals: dict[str, np.ndarray], dt: float, v0: float, v_stop
         peak_abs_slip=float(kappa.max()) if kappa.size else 0.0,
         mean_abs_slip=float(kappa.mean()) if kappa.size else 0.0,
         wheel_lock_s=float(locked.sum() * dt),
-        wheel_lock_longest_s=longest_run(
-            (np.abs(signals["kappa_front"]) > LOCK_SLIP) & (U > FMVSS_LOCK_SPEED)) * dt,
+        wheel_lock_longest_s=longest_run((slip > LOCK_SLIP) & (U > FMVSS_LOCK_SPEED)) * dt,
         friction_utilisation_mean=float(util.mean()) if util.size else 0.0,
         bound_distance_m=bound.distance,
         bound_time_s=bound.time,

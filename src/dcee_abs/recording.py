@@ -34,6 +34,8 @@ SIGNAL_UNITS: dict[str, str] = {
     "peak_rear": "N",
     "torque": "N m",          # brake torque per front wheel, as commanded
     "brake_torque": "N m",    # ... and as the actuator applied it (period mean)
+    "torque_rear": "N m",     # the same per rear wheel (0: the paper's front-only braking)
+    "brake_torque_rear": "N m",
     "pitch": "rad",
     "heave": "m",
     "y_U": "m/s",             # measurements
@@ -102,8 +104,10 @@ class Recorder:
             d[f"est_diag_{name}"][k] = value
         self._est_us[k] = step_us
 
-    def sample(self, env, torque: float, step_us: float, diagnostics=None) -> None:
-        """The environment's current sample with the torque chosen for it [N m].
+    def sample(self, env, torque: float, step_us: float, diagnostics=None,
+               torque_rear: float = 0.0) -> None:
+        """The environment's current sample with the torques chosen for it [N m]
+        (each front wheel; each rear wheel).
 
         ``step_us``: wall time of the controller's step [microseconds];
         ``diagnostics``: the controller's record (keys ``controller_fields``).
@@ -128,6 +132,7 @@ class Recorder:
         d["peak_front"][k] = out.mu_peak[0] * (out.Fz[0] + out.Fz[1])
         d["peak_rear"][k] = out.mu_peak[2] * (out.Fz[2] + out.Fz[3])
         d["torque"][k] = torque
+        d["torque_rear"][k] = torque_rear
         d["pitch"][k] = s[StateIndex.PHI]
         d["heave"][k] = s[StateIndex.Z]
         d["y_U"][k] = y[0]
@@ -142,9 +147,10 @@ class Recorder:
         self._step_us[k] = step_us
         self.k = k + 1
 
-    def applied(self, torque: float) -> None:
-        """The torque the actuator applied over the last sampled period [N m]."""
+    def applied(self, torque: float, torque_rear: float = 0.0) -> None:
+        """The torques the actuators applied over the last sampled period [N m]."""
         self._data["brake_torque"][self.k - 1] = torque
+        self._data["brake_torque_rear"][self.k - 1] = torque_rear
 
     def signals(self) -> dict[str, np.ndarray]:
         """Every series, trimmed to the samples taken (copies)."""

@@ -30,7 +30,7 @@ from typing import Callable
 import numpy as np
 
 from .control.base import ControlContext, Controller, Measurement
-from .env import DT, V_STOP, BrakingEnv, torque_value
+from .env import DT, V_STOP, BrakingEnv, torque_pair, torque_value
 from .errors import InputError
 from .paper import SENSOR_NOISE_VARIANCE
 from .metrics import BrakingBound, RunMetrics, compute_metrics, estimator_metrics
@@ -109,7 +109,7 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
              vehicle: VehicleParams | None = None, sensors: SpeedSensors | None = None,
              seed: int | np.random.SeedSequence = 0, dt: float = DT, substep: float = 1e-4,
              v_stop: float = V_STOP, t_max: float | None = None,
-             observer=None, actuator=None,
+             observer=None, actuator=None, brakes: str = "front",
              progress: Callable[[float, float], None] | None = None) -> SimulationResult:
     """Run one straight-line stop in closed loop.
 
@@ -140,6 +140,11 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
         The brake between the controller's command and the wheel (default
         ideal; see :mod:`~dcee_abs.vehicle.actuator`).  The controller is told
         nothing of it; the applied torque is recorded as ``brake_torque``.
+    brakes : {"front", "all"}
+        The braked wheels: the paper's front axle (default), or all four (SPEC
+        13): the controller is told (``ControlContext.brakes``) and may return
+        ``(front, rear)`` torques; the bound is then the four-wheel one, and a
+        rear lock counts as a lock.
     observer : estimator, optional
         A state and tyre estimator (such as
         :class:`~dcee_abs.estimation.RegularizedParticleFilter`) run beside the
@@ -157,7 +162,7 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
     SimulationResult
     """
     env = BrakingEnv(road, v0, vehicle=vehicle, sensors=sensors, dt=dt, substep=substep,
-                     v_stop=v_stop, t_max=t_max, actuator=actuator)
+                     v_stop=v_stop, t_max=t_max, actuator=actuator, brakes=brakes)
     y, _ = env.reset(seed=seed)
     inner_sensors = getattr(env.sensors, "sensors", env.sensors)          # under any faults
     wheel_sensor, _, no_body = _sensor_text(inner_sensors).partition(" + ")
@@ -165,6 +170,7 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
                                     rng=env.streams.controller,
                                     actuator=env.actuator.describe(),
                                     wheel_sensor=wheel_sensor, body_speed=not no_body,
+                                    brakes=env.brakes,
                                     noise_variance=tuple(float(v) for v in getattr(
                                         inner_sensors, "variance", SENSOR_NOISE_VARIANCE))))
     inner = getattr(controller, "inner_estimator", None)
@@ -177,28 +183,30 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
                         getattr(watched, "diagnostic_fields", ()) if watched is not None else None,
                         capacity=env.max_steps + 1)
     needs_truth = bool(getattr(controller, "needs_truth", False))
-    u_prev = 0.0
+    u_prev = u_prev_rear = 0.0
     while True:
         k, t = env.k, env.t
         if observer is not None:
             t0 = time.perf_counter_ns()
             post = observer.reset(y, env.streams.estimator) if k == 0 else observer.step(y, u_prev)
             recorder.estimate(k, post, observer.diagnostics, (time.perf_counter_ns() - t0) * 1e-3)
-        meas = Measurement(k=k, t=t, y=y, u_prev=u_prev, truth=env.truth() if needs_truth else None)
+        meas = Measurement(k=k, t=t, y=y, u_prev=u_prev, truth=env.truth() if needs_truth else None,
+                           u_prev_rear=u_prev_rear)
         t0 = time.perf_counter_ns()
         u = controller.step(meas)
         step_us = (time.perf_counter_ns() - t0) * 1e-3
         if inner is not None:
             recorder.estimate(k, inner.posterior(), inner.diagnostics, step_us)
-        u = _checked_torque(u, controller, t, env.u_max)
-        recorder.sample(env, u, step_us, controller.diagnostics if diag_fields else None)
-        y, _, terminated, truncated, _ = env.step(u)
-        recorder.applied(env.u_prev)
+        u, u_rear = _checked_torque(u, controller, t, env.u_max, env.brakes)
+        recorder.sample(env, u, step_us, controller.diagnostics if diag_fields else None,
+                        u_rear)
+        y, _, terminated, truncated, _ = env.step((u, u_rear))
+        recorder.applied(env.u_prev, env.u_prev_rear)
         if terminated or truncated:
             break
         if progress is not None and env.k % 100 == 0:
             progress(env.t, float(env.state[StateIndex.U]))
-        u_prev = u
+        u_prev, u_prev_rear = u, u_rear
     return _result(env, controller, recorder, watched)
 
 
@@ -206,15 +214,25 @@ def _name(controller) -> str:
     return getattr(controller, "name", type(controller).__name__)
 
 
-def _checked_torque(u, controller, t: float, u_max: float) -> float:
-    """The controller's torque as a float in ``[0, u_max]``; an error naming the
-    controller for anything that is not one finite real number."""
+def _checked_torque(u, controller, t: float, u_max: float,
+                    brakes: str = "front") -> tuple[float, float]:
+    """The controller's ``(front, rear)`` torques as floats in ``[0, u_max]``; an error
+    naming the controller for anything that is not one finite real number (or, with
+    all brakes, two), or for a rear torque on a front-only car."""
     try:
-        value = torque_value(u)
+        front, rear = torque_value(u), 0.0
     except ValueError:
-        raise RuntimeError(f"controller {_name(controller)!r} returned torque {u!r} at "
-                           f"t={t:.3f} s: not one finite real number [N m]") from None
-    return min(max(value, 0.0), u_max)
+        if brakes == "front":
+            raise RuntimeError(f"controller {_name(controller)!r} returned torque {u!r} at "
+                               f"t={t:.3f} s: not one finite real number [N m] (a car "
+                               "that brakes the front wheels only)") from None
+        try:
+            front, rear = torque_pair(u)
+        except ValueError:
+            raise RuntimeError(f"controller {_name(controller)!r} returned torque {u!r} at "
+                               f"t={t:.3f} s: not one finite real number or a (front, rear) "
+                               "pair of them [N m]") from None
+    return min(max(front, 0.0), u_max), min(max(rear, 0.0), u_max)
 
 
 def _sensor_text(sensors) -> str:
@@ -263,6 +281,7 @@ def _result(env: BrakingEnv, controller, recorder: Recorder, watched) -> Simulat
         "t_max_s": env.t_max,
         "R_m": env.vehicle.R,
         "actuator": env.actuator.describe(),
+        "brakes": env.brakes,
     }
     settings["sensors"] = _sensor_text(env.sensors)
     if hasattr(env.sensors, "faults"):

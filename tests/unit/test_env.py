@@ -108,8 +108,8 @@ def test_a_speed_beyond_any_car_is_refused(v0):
         BrakingEnv("dry", v0)
 
 
-@pytest.mark.parametrize("torque", [math.nan, math.inf, None, 1 + 0j, np.array([1.0, 2.0]),
-                                    np.array([300.0]), "300", True])
+@pytest.mark.parametrize("torque", [math.nan, math.inf, None, 1 + 0j, np.array([1.0, 2.0, 3.0]),
+                                    np.array([300.0]), "300", True, (1.0, None)])
 def test_a_torque_that_is_not_one_real_number_is_refused(torque):
     env = BrakingEnv("dry", 5.0)
     env.reset(seed=0)

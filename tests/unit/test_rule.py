@@ -20,9 +20,9 @@ def started(**kw):
 def test_wheel_acceleration_is_the_slope_of_a_line_through_the_readings():
     c = started(accel_window=0.02)
     for k in range(40):
-        a = c._wheel_acceleration(60.0 - 100.0 * k * 1e-3)
+        a = c._front.wheel_acceleration(60.0 - 100.0 * k * 1e-3)
     assert a == pytest.approx(-100.0, rel=1e-9)
-    a = c._wheel_acceleration(float("nan"))       # a missing reading repeats the last
+    a = c._front.wheel_acceleration(float("nan"))       # a missing reading repeats the last
     assert np.isfinite(a)
 
 
@@ -42,7 +42,7 @@ def test_phases_follow_the_wheel():
         else:
             omega = min(omega + 0.3, 0.97 * U / R)   # released: spins back up
         u = c.step(Measurement(k, t, np.array([U, omega, U / R]), torques[-1] if torques else 0.0))
-        phases.append(c._phase)
+        phases.append(c._front.phase)
         torques.append(u)
     seen = list(dict.fromkeys(phases))
     assert seen[:4] == [BUILD, HOLD, RELEASE, HOLD_ACC] and STEP in seen

@@ -52,6 +52,11 @@ class ControlContext:
         [m^2/s^2, rad^2/s^2, rad^2/s^2] (their data sheet).
     body_speed : bool
         Whether the car has a body-speed sensor (production cars do not).
+    brakes : {"front", "all"}
+        Which wheels the car brakes: the paper's front axle (``step`` returns one
+        torque, per front wheel), or all four (``step`` may return
+        ``(front, rear)``, per wheel of each axle; one number brakes the front
+        wheels only).
     """
 
     vehicle: VehicleParams
@@ -62,11 +67,12 @@ class ControlContext:
     wheel_sensor: str = "gaussian"
     noise_variance: tuple[float, float, float] = SENSOR_NOISE_VARIANCE
     body_speed: bool = True
+    brakes: str = "front"
 
 
 @dataclass(frozen=True)
 class TruthSnapshot:
-    """The true state of the front axle, for controllers that are allowed to see it.
+    """The true state of the front axle (and the rear), for controllers allowed to see it.
 
     Only controllers with ``needs_truth = True`` (the oracle) receive one; a fair
     controller sees only the noisy measurement.
@@ -89,6 +95,8 @@ class TruthSnapshot:
         Longitudinal force of one front tyre [N] (negative braking).
     surface_front : Surface
         The surface under the front axle.
+    V_rear, omega_rear, kappa_rear, Fz_rear, Fx_rear, surface_rear
+        The same of the rear axle (None where not given).
     """
 
     U: float
@@ -99,6 +107,12 @@ class TruthSnapshot:
     Fz_front: float
     Fx_front: float
     surface_front: Surface
+    V_rear: float | None = None
+    omega_rear: float | None = None
+    kappa_rear: float | None = None
+    Fz_rear: float | None = None
+    Fx_rear: float | None = None
+    surface_rear: Surface | None = None
 
 
 @dataclass(frozen=True)
@@ -117,6 +131,9 @@ class Measurement:
         Torque applied over the last period [N m] (0 before the first step).
     truth : TruthSnapshot or None
         The true front-axle state, only for controllers with ``needs_truth``.
+    u_prev_rear : float
+        Torque applied to each rear wheel over the last period [N m] (0 with
+        front-only braking).
     """
 
     k: int
@@ -124,6 +141,7 @@ class Measurement:
     y: np.ndarray
     u_prev: float
     truth: TruthSnapshot | None = None
+    u_prev_rear: float = 0.0
 
 
 @runtime_checkable

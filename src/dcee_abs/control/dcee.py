@@ -26,12 +26,15 @@ Forces are per front tyre [N]; torque per front wheel [N m].
 
 from __future__ import annotations
 
+import copy
+import math
 from typing import ClassVar
 
 import numpy as np
 
 from ..estimation import (DoubleCornerModel, GaussianKernelRegulariser, RegularizedParticleFilter,
                           StratifiedResampler, UniformPrior)
+from ..errors import InputError
 from ..estimation.model import check_substep_settings
 from ..estimation.particles import COL
 from ..estimation.prior import WORLD_PRIOR
@@ -43,6 +46,7 @@ from ..road.tyre import U_FLOOR
 from . import _kernels as kernels
 from .fault_handling import NO_FAULT_RECORD, FaultHandler, fault_handler
 from .safety import LockGuard
+from .signals import LowPassFilter
 from .base import ControlContext, Measurement
 
 #: Torque increments per control period [N m], the default action set (see docs/dcee.md).
@@ -54,6 +58,10 @@ DEFAULT_ROUGHENING = (0.0, 0.0, 0.0, 0.1, 0.01, 0.01, 0.1)
 DEFAULT_RELATIVE_ROUGHENING = (0.0, 0.0, 0.0, 0.0, 0.0, 0.015, 0.0)
 #: Force-gap reset: (relative gap (F*_bar - F_bar) / F*_bar, seconds it must last).
 DEFAULT_GAP_RESET = (0.15, 0.05)
+
+
+#: Measured rear slip past which the four-wheel rear torque is released [-].
+REAR_RELEASE_SLIP = 0.2
 
 
 class DCEEController:
@@ -120,10 +128,13 @@ class DCEEController:
         measured in ``docs/reliability.md``).  With the ideal brake both are
         the paper's controller, to the bit.  Off: the command is taken as the
         torque, as in the paper, whatever the brake.
-    guard : LockGuard, True or None
+    guard : LockGuard, True, False or None
         The safety layer between DCEE's choice and the brake
-        (:class:`~dcee_abs.control.safety.LockGuard`; True: its defaults).  Off by
-        default until the world campaign has measured it (``docs/robustness.md``).
+        (:class:`~dcee_abs.control.safety.LockGuard`; True: its defaults; False:
+        none).  None (default): on with all four brakes, where it was measured
+        (``docs/four_wheel.md``: without it the front wheels locked for up to
+        0.13 s), off on the paper's front-only car until the world campaign has
+        measured it there (``docs/robustness.md``).
     fault_handling : FaultHandler, bool
         Sensor checks and the braking fallback
         (:class:`~dcee_abs.control.fault_handling.FaultHandler`; True, the
@@ -132,6 +143,19 @@ class DCEEController:
     gate : float or None
         The inner filter's innovation gate [standard deviations] (see
         :class:`~dcee_abs.estimation.RegularizedParticleFilter`; None: off).
+    rear_slip_share : float
+        With all four brakes (``ControlContext.brakes == "all"``): the rear
+        axle's torque is this share of the front's, times the ratio of the axle
+        loads the filter sees (the rear at the friction DCEE finds at the
+        front: both axles are on the same road) [-].  DCEE's dual cost explores
+        on the front axle, where the paper puts it; the rear follows, and is
+        released (halved each period) while its slip runs ahead of the front's
+        by half, or the measured rear slip (20 and 100 Hz low-passes on U and
+        omega_r) passes :data:`REAR_RELEASE_SLIP`.  The filter's model is told
+        the rear torque.  (Tracking the front slip on the rear with the
+        baselines' slip law was tried first: worst 1.861 of the four-wheel
+        bound, ``docs/four_wheel.md``.)  A car without a body-speed sensor is
+        refused with all brakes (the braked rear wheels give no reference).
     """
 
     name: ClassVar[str] = "dcee"
@@ -149,7 +173,8 @@ class DCEEController:
                  wide_prior: UniformPrior | bool | None = None,
                  model_actuator: bool = True,
                  guard: LockGuard | bool | None = None,
-                 fault_handling: FaultHandler | bool = True, gate: float | None = 6.0) -> None:
+                 fault_handling: FaultHandler | bool = True, gate: float | None = 6.0,
+                 rear_slip_share: float = 1.0) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
             raise ValueError(f"actions {actions!r} must be two or more finite increments")
@@ -187,12 +212,16 @@ class DCEEController:
         if guard is True:
             guard = LockGuard()
         if guard is not None and guard is not False and not isinstance(guard, LockGuard):
-            raise ValueError(f"guard {guard!r} must be a LockGuard, True or None")
+            raise ValueError(f"guard {guard!r} must be a LockGuard, True, False or None")
+        self._guard_option = guard             # None: on with all four brakes only
         self.guard = guard or None
         self.faults = fault_handler(fault_handling)
         if gate is not None and not gate > 0:
             raise ValueError(f"gate {gate!r} must be > 0 standard deviations or None")
         self.gate = gate
+        if not 0 < rear_slip_share <= 1.5:
+            raise ValueError(f"rear_slip_share {rear_slip_share!r} must be in (0, 1.5]")
+        self.rear_slip_share = float(rear_slip_share)
         self.filter: RegularizedParticleFilter | None = None
         self._resampler = StratifiedResampler()
         self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
@@ -206,7 +235,8 @@ class DCEEController:
                 f"step_ratio={self.step_ratio:g} below {self.step_ratio_below:g} m/s"
                 + ("" if self.prior is None else f", prior {self.prior}")
                 + ("" if self.wide_prior is None else f", when lost {self.wide_prior}")
-                + (", guard off" if self.guard is None else f", guard {self.guard.slip_release:g}")
+                + (", guard with all brakes" if self._guard_option is None else
+                   ", guard off" if self.guard is None else f", guard {self.guard.slip_release:g}")
                 + (", fault handling off" if self.faults is None else "")
                 + (", no gate" if self.gate is None else f", gate {self.gate:g} sigma"))
 
@@ -243,6 +273,11 @@ class DCEEController:
             regulariser=GaussianKernelRegulariser(floor=self.roughening,
                                                   relative_floor=self.relative_roughening)
             if self.roughening or self.relative_roughening else None)
+        if self._four_refused(context):
+            raise InputError("DCEE with all brakes needs a body-speed sensor (no "
+                             "reference-speed estimate from braked wheels yet)")
+        if self._guard_option is None:          # (the default: measured on four wheels)
+            self.guard = LockGuard() if context.brakes == "all" else None
         if self.guard is not None:
             self.guard.reset(context)
         if self.faults is not None:
@@ -255,6 +290,10 @@ class DCEEController:
             self._arrival = int(np.ceil(dead / context.dt - 1e-9)) + 1   # periods to arrive
         self._applied = 0.0                  # the torque the wheel got, as far as it knows
         self._u = 0.0
+        self._four = context.brakes == "all"
+        self._brake_rear = copy.deepcopy(self._brake) if self._four else None
+        self._applied_rear = self._u_rear = 0.0
+        self._rear_lp = (LowPassFilter(20.0, context.dt), LowPassFilter(100.0, context.dt))
         self._P: float | None = None
         self._gap_time = 0.0
         self._last_reset_t = 0.0
@@ -268,20 +307,33 @@ class DCEEController:
                 f.widen_noise(self.faults.monitor.noise_scale)   # noisier than the data sheet
         if brake is not None and measurement.k > 0:
             self._applied = brake.apply(measurement.u_prev)   # what the wheel got since
+            if self._brake_rear is not None:
+                self._applied_rear = self._brake_rear.apply(measurement.u_prev_rear)
+        elif self._four:
+            self._applied_rear = measurement.u_prev_rear
         if measurement.k == 0 or (self.faults is not None and self.faults.monitor.recalibrated):
             post = f.reset(measurement.y, self._rng)     # (a bias found: start again)
         else:
             applied = self._applied if brake is not None else measurement.u_prev
             m = self.faults.monitor if self.faults is not None else None
             post = f.step(measurement.y, applied, P=self._P,
-                          variance_scale=None if m is None else m.variance_scale)
+                          variance_scale=None if m is None else m.variance_scale,
+                          u_rear=self._applied_rear)
         u_prev = measurement.u_prev
         ps = f.particles
         idx = self._resampler.resample(post.weights, self._rng, self.M)
         sub = ps.values[idx]
         base = u_prev if brake is None else brake.torque     # (what the brake has reached)
         u = np.minimum(np.maximum(base + self.actions, 0.0), self._ctx.u_max)   # eq. (23b-c)
-        F_bar, F_star_bar, P = self.evaluate(sub, u if brake is None else self._arriving(u))
+        if self._four:
+            self._y = measurement.y
+            self._u_rear = self._rear_torque(post)
+            rear = (self._u_rear if brake is None or isinstance(brake, IdealBrake)
+                    else self._brake_rear.preview(self._u_rear, self._arrival))
+        else:
+            rear = 0.0
+        F_bar, F_star_bar, P = self.evaluate(sub, u if brake is None else self._arriving(u),
+                                             rear)
         gap = F_bar - F_star_bar
         J = gap * gap + P if self.cost == "squared" else np.abs(gap) + P
         a = int(np.argmin(J))
@@ -292,14 +344,41 @@ class DCEEController:
             self._u = self.guard.apply(measurement, self._u)
             if self.guard.diagnostics["guard_releases"] > released:
                 f.request_widen()           # the believed peak was not there
+        out = (self._u, self._u_rear) if self._four else self._u
         if self.faults is not None:
-            self._u = self.faults.command(self._u)
+            out = self.faults.command(out)
+            self._u, self._u_rear = (out, 0.0) if not self._four else out
         self._watch_gap(measurement.t, float(F_bar[a]), float(F_star_bar[a]))
         # The diagnostics record is assembled when read, outside the control step.
         self._last = (float(u[a] - base), float(F_bar[a]), float(F_star_bar[a]), self._P,
                       float(J[a]), post, f.diagnostics["n_eff"], f.diagnostics["resets"])
         self._diag = None
-        return self._u
+        return out
+
+    @staticmethod
+    def _four_refused(context) -> bool:
+        return context.brakes == "all" and not context.body_speed
+
+    def _rear_torque(self, post) -> float:
+        """The rear axle's torque [N m]: the front's, times ``rear_slip_share`` and the
+        ratio of the axle loads (the rear at the front's friction), released while the
+        rear wheel the filter sees slips past the front (see ``rear_slip_share``)."""
+        mean = post.mean
+        f = self.filter.model.forces(*(mean[[i]] for i in range(7)))
+        kappa_f, kappa_r = float(f.kappa_f[0]), float(f.kappa_r[0])
+        Fz_f, Fz_r = float(f.Fz_f[0]), float(f.Fz_r[0])
+        base = self._applied if self._brake is not None else self._u
+        u = self.rear_slip_share * base * (Fz_r / Fz_f if Fz_f > 0 else 0.0)
+        y = self._y
+        lpU, lpw = self._rear_lp
+        U = lpU.filter(float(y[0])) if math.isfinite(y[0]) else lpU.value
+        w = lpw.filter(float(y[2])) if math.isfinite(y[2]) else lpw.value
+        measured = (w * self._ctx.vehicle.R / U - 1.0
+                    if U is not None and w is not None and U > 1.0 else 0.0)
+        if (kappa_r < min(kappa_f, -0.02) * 1.5        # the rear slips ahead: let it go
+                or measured < -REAR_RELEASE_SLIP):
+            u = 0.5 * self._u_rear
+        return min(max(u, 0.0), self._ctx.u_max) if math.isfinite(u) else self._u_rear
 
     def _arriving(self, commands: np.ndarray) -> np.ndarray:
         """The torque each command gives the wheel in the first period it reaches it
@@ -324,7 +403,7 @@ class DCEEController:
             self._gap_time = 0.0
             self._last_reset_t = t
 
-    def evaluate(self, sub: np.ndarray, u: np.ndarray):
+    def evaluate(self, sub: np.ndarray, u: np.ndarray, u_rear: float = 0.0):
         """``F_bar``, ``F*_bar`` [N] and ``P`` [N^2] of each candidate torque.
 
         Parameters
@@ -333,12 +412,14 @@ class DCEEController:
             The particles drawn for prediction.
         u : ndarray (A,)
             Candidate torques per front wheel [N m].
+        u_rear : float
+            The rear wheels' torque over the period [N m] (0: front-only braking).
 
         Returns
         -------
         tuple of three ndarray (A,)
         """
-        F, F_star = self.filter.model.predicted_force_and_peak(sub, u)
+        F, F_star = self.filter.model.predicted_force_and_peak(sub, u, u_rear)
         out = np.empty((3, F.shape[0]))
         kernels.dual_terms(F, F_star, self.sigma_f, out)
         return out[0], out[1], out[2]

@@ -63,7 +63,10 @@ so it takes over again when a missing signal returns.
 Its record (:attr:`FaultHandler.fields`): ``fault_U``, ``fault_omega_f``,
 ``fault_omega_r`` (codes of :data:`STATUS`), ``fault_declared`` (0/1, any
 signal declared), ``fallback`` (0/1) and ``outliers`` (a running count).
-Front-only braking is assumed (the rear wheels roll freely).
+With all four brakes (``ControlContext.brakes == "all"``) the rear wheels slip
+and are no reference: the disagreement checks leave ``omega_r`` out (the
+front wheel faster than ``U`` alone declares it implausible), and the fallback
+brakes the rear axle too, at the same share of its own recent torque.
 """
 
 from __future__ import annotations
@@ -168,6 +171,7 @@ class SensorMonitor:
         Fz = v.m * v.g * (v.lever_front + 1.6 * v.h) / (2.0 * v.L)
         wheel = (context.u_max + v.R * 1.6 * Fz) / v.I_w
         self._rate = [self.max_deceleration, wheel, self.max_deceleration / v.R]
+        self._rear_braked = context.brakes == "all"
         teeth = ring_teeth(context.wheel_sensor)
         wheels = teeth is None                    # a ring's reading holds
         self._checked = [True, wheels, wheels]
@@ -324,7 +328,8 @@ class SensorMonitor:
     def _watch_agreement(self, t: float, y: list) -> None:
         """Averaged differences of the body speeds and the front wheel (module doc)."""
         R, dt, isf = self._R, self._dt, math.isfinite
-        U, wf, wr = y[0], y[1] * R, y[2] * R
+        # A braked rear wheel slips: it is no reference speed (all brakes).
+        U, wf, wr = y[0], y[1] * R, (math.nan if self._rear_braked else y[2] * R)
         self._body.append((U, wr))
         d = (U - wr, wf - U, wf - wr)
         ok = (isf(d[0]), isf(d[1]), isf(d[2]))
@@ -356,7 +361,7 @@ class SensorMonitor:
             else:
                 self._declare(0, "disagree", t)
                 self._declare(2, "disagree", t)
-        elif due[1] and due[2]:
+        elif due[1] and (due[2] or self._rear_braked):
             self._declare(1, "implausible", t)
 
     def _which_jumped(self) -> int | None:
@@ -400,6 +405,25 @@ def _step_evidence(t: np.ndarray, y: np.ndarray, sd: float) -> float:
     return best
 
 
+class _RunningMean:
+    """The mean of the last ``n`` values pushed (0 before any), kept as a running sum."""
+
+    def __init__(self, n: int) -> None:
+        self._q = deque(maxlen=n)
+        self._sum = 0.0
+
+    def push(self, x: float) -> None:
+        q = self._q
+        if len(q) == q.maxlen:
+            self._sum -= q[0]
+        q.append(x)
+        self._sum += x
+
+    @property
+    def mean(self) -> float:
+        return self._sum / len(self._q) if self._q else 0.0
+
+
 #: The handler's record when a controller runs without one.
 NO_FAULT_RECORD = dict.fromkeys(("fault_U", "fault_omega_f", "fault_omega_r", "fault_declared",
                                  "fallback", "outliers"), 0.0)
@@ -439,8 +463,10 @@ class FaultHandler:
     def reset(self, context: ControlContext) -> None:
         self._ctx = context
         self.monitor.reset(context)
-        self._torques = deque(maxlen=max(int(round(self.memory / context.dt)), 1))
-        self._sum = 0.0                          # of the torques in the deque [N m]
+        n = max(int(round(self.memory / context.dt)), 1)
+        self._torques = _RunningMean(n)          # the torques of the last memory [N m]
+        self._torques_rear = _RunningMean(n)     # (all brakes: the rear axle's)
+        self._fallback_rear = None
         self._fallback_u = None
         self._blind = False
         self.diagnostics = dict.fromkeys(self.fields, 0.0)
@@ -451,24 +477,28 @@ class FaultHandler:
         y = m.check(measurement.t, measurement.y)
         self._blind = not m.usable(1) or not (m.usable(0) or m.usable(2))
         if not self._blind:
-            q = self._torques
-            if len(q) == q.maxlen:
-                self._sum -= q[0]
-            q.append(measurement.u_prev)
-            self._sum += measurement.u_prev
+            self._torques.push(measurement.u_prev)
             self._fallback_u = None
-        return Measurement(measurement.k, measurement.t, y, measurement.u_prev, measurement.truth)
+            if self._ctx.brakes == "all":
+                self._torques_rear.push(measurement.u_prev_rear)
+                self._fallback_rear = None
+        return Measurement(measurement.k, measurement.t, y, measurement.u_prev, measurement.truth,
+                           measurement.u_prev_rear)
 
-    def command(self, proposed: float) -> float:
-        """The torque to send [N m] given the controller's ``proposed`` one."""
+    def command(self, proposed):
+        """The torque to send [N m] given the controller's ``proposed`` one (with all
+        brakes, a ``(front, rear)`` pair gives a pair)."""
         m = self.monitor
         u = proposed
         if self._blind:
             if self._fallback_u is None:
-                shown = self._sum / len(self._torques) if self._torques else 0.0
+                shown = self._torques.mean
                 self._fallback_u = max(self.fallback_fraction * shown,
                                        self.torque_at(self.floor_friction))
-            u = self._fallback_u
+                shown = self._torques_rear.mean
+                self._fallback_rear = self.fallback_fraction * shown
+            u = (self._fallback_u if isinstance(proposed, (int, float))
+                 else (self._fallback_u, self._fallback_rear))
         self.diagnostics = {"fault_U": STATUS[m.status[0]], "fault_omega_f": STATUS[m.status[1]],
                             "fault_omega_r": STATUS[m.status[2]],
                             "fault_declared": float(any(s not in ("ok", "absent")

@@ -18,6 +18,10 @@ class OracleController:
     true slip, speed, acceleration and tyre force.  It tells what this plant
     allows any ABS to reach; it is not a fair competitor.
 
+    With all four brakes (``ControlContext.brakes == "all"``) it holds each axle
+    at the optimal slip of the surface under it, at that axle's load, with its
+    own truth: ``(front, rear)`` torques.
+
     A dither (a sine on the slip reference, toward higher slip and back) can be
     added to excite the tyre for estimator studies; it costs braking.
 
@@ -54,20 +58,29 @@ class OracleController:
         self._ctx = context
         self._diag = {"kappa_ref": 0.0}
 
-    def step(self, measurement: Measurement) -> float:
+    def step(self, measurement: Measurement):
         truth = measurement.truth
         if truth is None:
             raise RuntimeError("the oracle needs the truth: run it through simulate()")
         kappa_ref = truth.surface_front.optimal_slip_at(truth.Fz_front)   # at this load
-        if self.dither:
-            kappa_ref -= self.dither * math.sin(2 * math.pi * self.dither_hz * measurement.t)
+        dither = (self.dither * math.sin(2 * math.pi * self.dither_hz * measurement.t)
+                  if self.dither else 0.0)
+        kappa_ref -= dither
         self._diag = {"kappa_ref": kappa_ref}
-        return slip_tracking_torque(truth.kappa_front, kappa_ref, truth.V_front, truth.dV_front,
-                                    truth.Fx_front, self._ctx.vehicle, self.c)
+        front = slip_tracking_torque(truth.kappa_front, kappa_ref, truth.V_front,
+                                     truth.dV_front, truth.Fx_front, self._ctx.vehicle, self.c)
+        if self._ctx.brakes != "all":
+            return front
+        # The rear patch's speed changes as the front's (the pitch terms are small).
+        rear_ref = truth.surface_rear.optimal_slip_at(truth.Fz_rear) - dither
+        rear = slip_tracking_torque(truth.kappa_rear, rear_ref, truth.V_rear, truth.dV_front,
+                                    truth.Fx_rear, self._ctx.vehicle, self.c)
+        return front, rear
 
 
 class FullBrakeController:
-    """No ABS: the largest brake torque from the first step; the wheels lock."""
+    """No ABS: the largest brake torque from the first step (on every braked wheel);
+    the wheels lock."""
 
     name: ClassVar[str] = "none"
     needs_truth: ClassVar[bool] = False
@@ -81,7 +94,7 @@ class FullBrakeController:
         return {}
 
     def reset(self, context: ControlContext) -> None:
-        self._u = context.u_max
+        self._u = context.u_max if context.brakes != "all" else (context.u_max, context.u_max)
 
-    def step(self, measurement: Measurement) -> float:
+    def step(self, measurement: Measurement):
         return self._u

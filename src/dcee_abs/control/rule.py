@@ -39,6 +39,13 @@ baselines' conditioner (:class:`~dcee_abs.control.signals.SpeedConditioner`:
 U, or the rear wheel without a body-speed sensor).  The torque commands are pressures in
 effect; the hydraulic brake (``--actuator hydraulic``) limits their rate as a
 real modulator does.  With the fault handling of the other controllers.
+
+With all four brakes (``ControlContext.brakes == "all"``) the rear axle runs
+the same logic on its own wheel speed and slip (select-low: both rear wheels
+get the torque of the one nearer to locking; in this plant they are alike), as
+production systems do (SPEC 13).  The slip then needs the body speed, which
+the rear wheels no longer give: a car without a body-speed sensor is refused
+(no reference-speed estimate yet).
 """
 
 from __future__ import annotations
@@ -53,6 +60,79 @@ from .fault_handling import FaultHandler, HandledSteps
 
 #: Phase numbers, as in the module doc.
 BUILD, HOLD, RELEASE, HOLD_ACC, BOOST, HOLD_BOOST, STEP = range(1, 8)
+
+
+class PhaseLogic:
+    """The seven phases for one braked axle (module doc): torque from the wheel's
+    peripheral acceleration and slip.  Settings as :class:`RuleBasedABS`'s."""
+
+    def __init__(self, abs_: "RuleBasedABS", dt: float, u_max: float) -> None:
+        self.s, self.dt, self.u_max = abs_, dt, u_max
+        n = max(int(round(abs_.accel_window / dt)), 3)
+        k = np.arange(n) - 0.5 * (n - 1)
+        self._slope = k / (k @ k) / dt               # line fit: slope = w . readings [1/s]
+        self._wheel = None                           # the last n wheel readings [rad/s]
+        self.phase = BUILD
+        self.u = 0.0
+        self._since = 0.0                            # time in the present phase [s]
+
+    def wheel_acceleration(self, omega: float) -> float:
+        """Slope of the line through the last readings [rad/s^2] (a missing one
+        repeats the one before)."""
+        w = self._wheel
+        if w is None:
+            if not math.isfinite(omega):
+                return 0.0
+            self._wheel = w = np.full(self._slope.size, omega)
+        w[:-1] = w[1:]
+        w[-1] = omega if math.isfinite(omega) else w[-2]
+        return float(self._slope @ w)
+
+    def _enter(self, phase: int) -> None:
+        self.phase, self._since = phase, 0.0
+
+    def update(self, a_w: float, slip: float) -> float:
+        """The torque [N m] after this period's wheel acceleration ``a_w`` [m/s^2] and
+        braking slip ``slip`` [-, positive braking]."""
+        s, dt = self.s, self.dt
+        p = self.phase
+        self._since += dt
+        if p == BUILD:
+            self.u += s.build_rate * dt
+            if a_w < -s.a_minus:
+                self._enter(HOLD)
+        elif p == HOLD:
+            if slip > s.slip_release:
+                self._enter(RELEASE)
+            elif a_w > -s.a_minus:
+                self._enter(STEP)
+        elif p == RELEASE:
+            self.u -= s.release_rate * dt
+            if a_w > -s.a_minus:
+                self._enter(HOLD_ACC)
+        elif p == HOLD_ACC:
+            if a_w > s.A_plus and slip < s.slip_release:
+                self._enter(BOOST)                  # (spinning up fast, and back in the stable range)
+            elif a_w < s.a_plus and self._since > dt and slip < s.slip_release:
+                self._enter(STEP)
+            elif slip > s.slip_release and self._since >= s.recover_time \
+                    and a_w < s.a_plus:
+                self._enter(RELEASE)             # not recovering: a low road
+        elif p == BOOST:
+            self.u += s.build_rate * dt
+            if a_w < s.A_plus:
+                self._enter(HOLD_BOOST)
+        elif p == HOLD_BOOST:
+            if a_w < s.a_plus:
+                self._enter(STEP)
+        elif p == STEP:
+            if a_w < -s.a_minus:
+                self._enter(RELEASE)
+            elif self._since >= s.step_period - 1e-12:
+                self.u += s.step_size
+                self._since = 0.0
+        self.u = min(max(self.u, 0.0), self.u_max)
+        return self.u
 
 
 class RuleBasedABS(HandledSteps):
@@ -85,6 +165,7 @@ class RuleBasedABS(HandledSteps):
     name: ClassVar[str] = "rule"
     needs_truth: ClassVar[bool] = False
     diagnostic_fields: ClassVar[tuple[str, ...]] = ("phase", "wheel_accel", "slip",
+                                                    "phase_rear", "slip_rear",
                                                     *FaultHandler.fields)
 
     def __init__(self, a_minus: float = 25.0, a_plus: float = 3.0, A_plus: float = 20.0,
@@ -112,71 +193,29 @@ class RuleBasedABS(HandledSteps):
         self._handle(fault_handling)
 
     def reset(self, context: ControlContext) -> None:
+        from ..errors import InputError
+        if context.brakes == "all" and not context.body_speed:
+            raise InputError("the rule-based ABS with all brakes needs a body-speed sensor "
+                             "(no reference-speed estimate from braked wheels yet)")
         self._start(context)
-        n = max(int(round(self.accel_window / context.dt)), 3)
-        k = np.arange(n) - 0.5 * (n - 1)
-        self._slope = k / (k @ k) / context.dt       # line fit: slope = w . readings [1/s]
-        self._wheel = None                           # the last n front-wheel readings [rad/s]
-        self._phase = BUILD
-        self._u = 0.0
-        self._since = 0.0                    # time in the present phase [s]
+        self._front = PhaseLogic(self, context.dt, context.u_max)
+        self._rear = (PhaseLogic(self, context.dt, context.u_max)
+                      if context.brakes == "all" else None)
 
-    def _wheel_acceleration(self, omega: float) -> float:
-        """Slope of the line through the last readings [rad/s^2] (a missing one
-        repeats the one before)."""
-        w = self._wheel
-        if w is None:
-            if not math.isfinite(omega):
-                return 0.0
-            self._wheel = w = np.full(self._slope.size, omega)
-        w[:-1] = w[1:]
-        w[-1] = omega if math.isfinite(omega) else w[-2]
-        return float(self._slope @ w)
-
-    def _enter(self, phase: int) -> None:
-        self._phase, self._since = phase, 0.0
-
-    def _step(self, measurement: Measurement) -> float:
-        sc, dt, v = self._sc, self._ctx.dt, self._ctx.vehicle
+    def _step(self, measurement: Measurement):
+        sc, v = self._sc, self._ctx.vehicle
         sc.update(measurement.y, measurement.u_prev)
-        a_w = v.R * self._wheel_acceleration(float(measurement.y[1]))   # [m/s^2]
+        front = self._front
+        a_w = v.R * front.wheel_acceleration(float(measurement.y[1]))   # [m/s^2]
         slip = -sc.kappa                        # braking slip, positive [-]
-        p = self._phase
-        self._since += dt
-        if p == BUILD:
-            self._u += self.build_rate * dt
-            if a_w < -self.a_minus:
-                self._enter(HOLD)
-        elif p == HOLD:
-            if slip > self.slip_release:
-                self._enter(RELEASE)
-            elif a_w > -self.a_minus:
-                self._enter(STEP)
-        elif p == RELEASE:
-            self._u -= self.release_rate * dt
-            if a_w > -self.a_minus:
-                self._enter(HOLD_ACC)
-        elif p == HOLD_ACC:
-            if a_w > self.A_plus and slip < self.slip_release:
-                self._enter(BOOST)                  # (spinning up fast, and back in the stable range)
-            elif a_w < self.a_plus and self._since > dt and slip < self.slip_release:
-                self._enter(STEP)
-            elif slip > self.slip_release and self._since >= self.recover_time \
-                    and a_w < self.a_plus:
-                self._enter(RELEASE)             # not recovering: a low road
-        elif p == BOOST:
-            self._u += self.build_rate * dt
-            if a_w < self.A_plus:
-                self._enter(HOLD_BOOST)
-        elif p == HOLD_BOOST:
-            if a_w < self.a_plus:
-                self._enter(STEP)
-        elif p == STEP:
-            if a_w < -self.a_minus:
-                self._enter(RELEASE)
-            elif self._since >= self.step_period - 1e-12:
-                self._u += self.step_size
-                self._since = 0.0
-        self._u = min(max(self._u, 0.0), self._ctx.u_max)
-        self._diag = {"phase": float(self._phase), "wheel_accel": a_w, "slip": slip}
-        return self._u
+        u = front.update(a_w, slip)
+        self._diag = {"phase": float(front.phase), "wheel_accel": a_w, "slip": slip,
+                      "phase_rear": 0.0, "slip_rear": 0.0}
+        rear = self._rear
+        if rear is None:
+            return u
+        wr = float(measurement.y[2])
+        slip_r = (1.0 - wr * v.R / sc.U if math.isfinite(wr) and sc.U > 0.0 else 0.0)
+        u_r = rear.update(v.R * rear.wheel_acceleration(wr), slip_r)
+        self._diag.update(phase_rear=float(rear.phase), slip_rear=slip_r)
+        return u, u_r

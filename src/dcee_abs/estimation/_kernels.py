@@ -110,8 +110,9 @@ def front_force_and_peak(U, wf, wr, B, C, D, E, p, F, F_star):
 
 
 @njit(**INLINE)
-def _substep(U, wf, wr, B, C, D, E, u, h, k, R, inv_m, c):
-    """One linearly implicit sub-step of length ``h`` (``k = h / I_w``) for one particle."""
+def _substep(U, wf, wr, B, C, D, E, u, ur, h, k, R, inv_m, c):
+    """One linearly implicit sub-step of length ``h`` (``k = h / I_w``) for one particle;
+    ``u``, ``ur``: brake torques per front and per rear wheel [N m]."""
     _, _, _, _, Fx_f, Fx_r, dFx_f, dFx_r = axle_forces(U, wf, wr, B, C, D, E, c)
     bt, bs = brake(u, wf)
     # Linearly implicit Euler in the wheel spins (eq. 10).
@@ -119,6 +120,10 @@ def _substep(U, wf, wr, B, C, D, E, u, h, k, R, inv_m, c):
     jf = -bs - R * dFx_f
     gr = -R * Fx_r
     jr = -R * dFx_r
+    if ur != 0.0:                                  # four-wheel braking (SPEC 13)
+        bt_r, bs_r = brake(ur, wr)
+        gr -= bt_r
+        jr -= bs_r
     # Implicit only along stable directions (j < 0); explicit past the peak.
     wf = wf + k * gf / max(1.0 - k * jf, 1.0)
     wr = wr + k * gr / max(1.0 - k * jr, 1.0)
@@ -127,7 +132,7 @@ def _substep(U, wf, wr, B, C, D, E, u, h, k, R, inv_m, c):
 
 
 @njit(**INLINE)
-def _sweep(U, wf, wr, B, C, D, E, u, hs, active, R, inv_Iw, inv_m, c):
+def _sweep(U, wf, wr, B, C, D, E, u, ur, hs, active, R, inv_Iw, inv_m, c):
     """One sub-step of particles ``0 .. active - 1`` (step ``hs[i]`` each).
 
     The loop runs over the two halves side by side: one sub-step is a long chain
@@ -139,23 +144,24 @@ def _sweep(U, wf, wr, B, C, D, E, u, hs, active, R, inv_Iw, inv_m, c):
     half = active // 2
     for j in range(half):
         k = j + half
-        a0, a1, a2 = _substep(U[j], wf[j], wr[j], B[j], C[j], D[j], E[j], u[j],
+        a0, a1, a2 = _substep(U[j], wf[j], wr[j], B[j], C[j], D[j], E[j], u[j], ur,
                               hs[j], hs[j] * inv_Iw, R, inv_m, c)
-        b0, b1, b2 = _substep(U[k], wf[k], wr[k], B[k], C[k], D[k], E[k], u[k],
+        b0, b1, b2 = _substep(U[k], wf[k], wr[k], B[k], C[k], D[k], E[k], u[k], ur,
                               hs[k], hs[k] * inv_Iw, R, inv_m, c)
         U[j], wf[j], wr[j] = a0, a1, a2
         U[k], wf[k], wr[k] = b0, b1, b2
     for j in range(2 * half, active):
-        U[j], wf[j], wr[j] = _substep(U[j], wf[j], wr[j], B[j], C[j], D[j], E[j], u[j],
+        U[j], wf[j], wr[j] = _substep(U[j], wf[j], wr[j], B[j], C[j], D[j], E[j], u[j], ur,
                                       hs[j], hs[j] * inv_Iw, R, inv_m, c)
 
 
 @njit(**KERNEL)
-def advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps):
+def advance(U, wf, wr, B, C, D, E, u, ur, p, substeps, max_substeps):
     """One control period of eq. (10) for every particle, in place on the state columns.
 
     ``u`` (n,) or (1,): brake torque per front wheel of each particle, or one
-    for all [N m].  Each particle takes the sub-steps its own wheel mode needs
+    for all [N m]; ``ur``: per rear wheel, one for all [N m] (0: the paper's
+    front-only braking).  Each particle takes the sub-steps its own wheel mode needs
     (:func:`substep_count`).  The first sub-step is one vectorised loop over all
     particles; the particles that need more are then gathered, most sub-steps
     first, so that each further sub-step is a contiguous loop over those still
@@ -176,7 +182,7 @@ def advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps):
         hs[i] = dt / n_sub[i]
         count[n_sub[i]] += 1
     for i in range(n):             # first sub-step of every particle: vectorised
-        U[i], wf[i], wr[i] = _substep(U[i], wf[i], wr[i], B[i], C[i], D[i], E[i], u[i],
+        U[i], wf[i], wr[i] = _substep(U[i], wf[i], wr[i], B[i], C[i], D[i], E[i], u[i], ur,
                                       hs[i], hs[i] * inv_Iw, R, inv_m, c)
     more = n - count[1]
     if more == 0:
@@ -202,7 +208,7 @@ def advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps):
     for s in range(2, n_sub[order[0]] + 1):
         while active > 0 and n_sub[order[active - 1]] < s:
             active -= 1
-        _sweep(Us, wfs, wrs, Bs, Cs, Ds, Es, us, hh, active, R, inv_Iw, inv_m, c)
+        _sweep(Us, wfs, wrs, Bs, Cs, Ds, Es, us, ur, hh, active, R, inv_Iw, inv_m, c)
     for j in range(more):
         i = order[j]
         U[i], wf[i], wr[i] = Us[j], wfs[j], wrs[j]
@@ -233,25 +239,26 @@ def force_and_peak(values, p, F, F_star):
 
 
 @njit(**KERNEL)
-def predict(values, u, p, substeps, max_substeps, out):
+def predict(values, u, ur, p, substeps, max_substeps, out):
     """One period of eq. (10) for a particle array ``(n, 7)`` into ``out``."""
     U, wf, wr, B, C, D, E = columns(values)
-    advance(U, wf, wr, B, C, D, E, u, p, substeps, max_substeps)
+    advance(U, wf, wr, B, C, D, E, u, ur, p, substeps, max_substeps)
     for i in range(values.shape[0]):
         out[i, I_U], out[i, I_WF], out[i, I_WR] = U[i], wf[i], wr[i]
         out[i, I_B], out[i, I_C], out[i, I_D], out[i, I_E] = B[i], C[i], D[i], E[i]
 
 
 @njit(**KERNEL)
-def predicted_force_and_peak(values, u, p, substeps, max_substeps, F, F_star):
-    """Each of ``M`` particles predicted one period under each of ``A`` torques; the
-    front force and peak of each, action-major into ``F``, ``F_star`` ``(A M,)``."""
+def predicted_force_and_peak(values, u, ur, p, substeps, max_substeps, F, F_star):
+    """Each of ``M`` particles predicted one period under each of ``A`` front torques
+    (and the rear torque ``ur``); the front force and peak of each, action-major into
+    ``F``, ``F_star`` ``(A M,)``."""
     A, M = u.size, values.shape[0]
     U, wf, wr, B, C, D, E = columns(values, A)        # action-major copies of the M particles
     u_all = np.empty(A * M)
     for a in range(A):
         u_all[a * M:(a + 1) * M] = u[a]
-    advance(U, wf, wr, B, C, D, E, u_all, p, substeps, max_substeps)
+    advance(U, wf, wr, B, C, D, E, u_all, ur, p, substeps, max_substeps)
     front_force_and_peak(U, wf, wr, B, C, D, E, p, F, F_star)
 
 

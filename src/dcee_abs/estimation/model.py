@@ -144,7 +144,8 @@ class DoubleCornerModel:
         kernels.forces(*cols, self._p, out)
         return AxleForces(*out)
 
-    def predict(self, values: np.ndarray, u, rng: np.random.Generator | None = None) -> np.ndarray:
+    def predict(self, values: np.ndarray, u, rng: np.random.Generator | None = None,
+                u_rear: float = 0.0) -> np.ndarray:
         """Advance every particle by one period with brake torque ``u`` [N m] per front wheel.
 
         Parameters
@@ -158,6 +159,9 @@ class DoubleCornerModel:
             Unused: this transition is deterministic (the filter's diversity comes
             from regularisation).  Part of the model interface, for models with
             process noise.
+        u_rear : float
+            Brake torque magnitude on each rear wheel [N m], one for all (0: the
+            paper's front-only braking, the rear wheels rolling freely).
 
         Returns
         -------
@@ -169,7 +173,8 @@ class DoubleCornerModel:
         if u_arr.size != 1 and u_arr.size != values.shape[0]:
             raise ValueError(f"u has {u_arr.size} torques for {values.shape[0]} particles")
         out = np.empty_like(values)
-        kernels.predict(values, u_arr, self._p, self.substeps, self.max_substeps, out)
+        kernels.predict(values, u_arr, float(u_rear), self._p, self.substeps,
+                        self.max_substeps, out)
         return out
 
     def braking_force_and_peak(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -183,8 +188,8 @@ class DoubleCornerModel:
         kernels.force_and_peak(values, self._p, F, F_star)
         return F, F_star
 
-    def predicted_force_and_peak(self, values: np.ndarray,
-                                 torques) -> tuple[np.ndarray, np.ndarray]:
+    def predicted_force_and_peak(self, values: np.ndarray, torques,
+                                 u_rear: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Front force and peak [N] of each particle one period ahead under each torque.
 
         What DCEE's dual cost needs (Section IV-B): every particle is predicted
@@ -197,6 +202,8 @@ class DoubleCornerModel:
             Particles.
         torques : ndarray (A,)
             Candidate brake torques per front wheel [N m].
+        u_rear : float
+            Brake torque per rear wheel over the period [N m] (0: front-only).
 
         Returns
         -------
@@ -208,6 +215,6 @@ class DoubleCornerModel:
         torques = np.ascontiguousarray(torques, dtype=float).reshape(-1)
         A, M = torques.size, values.shape[0]
         F, F_star = np.empty(A * M), np.empty(A * M)
-        kernels.predicted_force_and_peak(values, torques, self._p, self.substeps,
+        kernels.predicted_force_and_peak(values, torques, float(u_rear), self._p, self.substeps,
                                          self.max_substeps, F, F_star)
         return F.reshape(A, M), F_star.reshape(A, M)

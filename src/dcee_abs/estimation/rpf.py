@@ -265,7 +265,7 @@ class RegularizedParticleFilter:
         return self._update(y0, P=float("nan"), reset=False)
 
     def step(self, y: np.ndarray, u_prev: float, P: float | None = None,
-             variance_scale=None) -> Posterior:
+             variance_scale=None, u_rear: float = 0.0) -> Posterior:
         """One measurement ``y`` = [U, omega_f, omega_r] after torque ``u_prev`` [N m].
 
         Parameters
@@ -280,13 +280,17 @@ class RegularizedParticleFilter:
         variance_scale : sequence of 3 floats, optional
             This measurement's noise variances as multiples of the likelihood's
             (a toothed ring's old reading is less sure than a fresh one:
-            :class:`~dcee_abs.control.signals.ToothedRingReading`) [-]; in the
+            :class:`~dcee_abs.control.signals.RingReadingVariance`) [-]; in the
             gate, the weights and the move.
+        u_rear : float
+            Brake torque per rear wheel applied since the last step [N m] (0: the
+            paper's front-only braking).
         """
         self._scale = (None if variance_scale is None
                        else np.maximum(np.asarray(variance_scale, dtype=float), 1e-12))
         ps = self.particles
-        ps.values = self.model.predict(ps.values, u_prev, self._rng)
+        ps.values = (self.model.predict(ps.values, u_prev, self._rng) if u_rear == 0.0 else
+                     self.model.predict(ps.values, u_prev, self._rng, u_rear=u_rear))
         y = self._gated(np.asarray(y, dtype=float))
         if P is None and getattr(self.trigger, "needs_P", False):
             P = self.tracking_error_variance(ps.values, self._w)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 import time
@@ -21,6 +22,17 @@ def run_parallel(fn, jobs, workers):
                   end="", file=sys.stderr)
     print(file=sys.stderr)
     return results, time.time() - t0
+
+
+def study_parser(doc: str, controllers, seeds: int = 3) -> argparse.ArgumentParser:
+    """The arguments every study takes: ``--out``, ``--seeds``, ``--controllers``,
+    ``--workers`` (its own are added to the parser returned)."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--seeds", type=int, default=seeds)
+    ap.add_argument("--controllers", nargs="+", default=list(controllers))
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    return ap
 
 
 def labelled_controller(label: str, variants: dict):

@@ -16,8 +16,6 @@ brake (its default) unless the label says ``-untold``.
 
 from __future__ import annotations
 
-import argparse
-import os
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +23,7 @@ import numpy as np
 from .. import simulate
 from ..faults import FaultySensors, parse_fault
 from ..sensors import SpeedSensors, ToothedWheelSensors
-from .common import labelled_controller, run_parallel, table, write_lines
+from .common import labelled_controller, run_parallel, study_parser, table, write_lines
 
 #: The faults of the matrix: the issue's examples, a 10 % bias on each signal,
 #: and the front wheel speed lost for good.
@@ -127,11 +125,7 @@ HEADER = ["controller", "fault or case", "brake", "roads", "stopped", "worst rat
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--seeds", type=int, default=3)
-    ap.add_argument("--controllers", nargs="+", default=list(CONTROLLERS))
-    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap = study_parser(__doc__, CONTROLLERS)
     ap.add_argument("--case", default=None,
                     help="only this case (as in the table, for example 'toothed wheel "
                          "sensors'), with the fault-free ideal runs it is compared with")

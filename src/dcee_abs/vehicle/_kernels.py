@@ -84,8 +84,10 @@ P_SIZE = 32
 
 
 @njit(**STRICT)
-def derivative(s, u, table, front, rear, p, ds, aux):
+def derivative(s, u, u_rear, table, front, rear, p, ds, aux):
     """State derivative of eqs. (1)-(9) into ``ds``; per-wheel outputs into ``aux``.
+
+    ``u``, ``u_rear``: brake torque magnitudes on each front and each rear wheel [N m].
 
     ``table[front]``, ``table[rear]``: the tyre rows (``road._kernels.ROW_*``) of the
     surfaces under the front and the rear wheels (FL, FR, RL, RR);
@@ -113,12 +115,11 @@ def derivative(s, u, table, front, rear, p, ds, aux):
         omega = s[6 + j]
         kappa = slip(omega, V, R, p[P_UFLOOR])       # eq. (9)
         mu, Fx = tyre_force(kappa, Fz, table[front] if j < 2 else table[rear])  # eqs. (7)-(8)
-        # Wheel spin, eq. (6): front brakes only, a brake never reverses a wheel.
-        torque = 0.0
-        if j < 2:
-            b = brake(u, omega)[0]
-            torque = -b
-            P_diss += b * omega
+        # Wheel spin, eq. (6); a brake never reverses a wheel (the paper brakes the front
+        # wheels only: u_rear = 0).
+        b = brake(u if j < 2 else u_rear, omega)[0]
+        torque = -b
+        P_diss += b * omega
         ds[6 + j] = (torque - R * Fx) * (1.0 / p[P_IW])
         # Road forces (along, normal to the road) on the body at the patch, in body
         # axes, and their moment about O.
@@ -171,7 +172,7 @@ def stage_surfaces(t, X, phi, p, kind, changes):
 
 
 @njit(**STRICT)
-def rk4(s, u, t, dt, n, p, kind, changes, table):
+def rk4(s, u, u_rear, t, dt, n, p, kind, changes, table):
     """``n`` RK4 sub-steps over ``dt`` with the road of a road table."""
     h = dt / n
     N = s.size
@@ -181,19 +182,19 @@ def rk4(s, u, t, dt, n, p, kind, changes, table):
     for i in range(n):
         ti = t + i * h
         f, r = stage_surfaces(ti, s[0], s[2], p, kind, changes)
-        derivative(s, u, table, f, r, p, k1, aux)
+        derivative(s, u, u_rear, table, f, r, p, k1, aux)
         for j in range(N):
             x[j] = s[j] + 0.5 * h * k1[j]
         f, r = stage_surfaces(ti + 0.5 * h, x[0], x[2], p, kind, changes)
-        derivative(x, u, table, f, r, p, k2, aux)
+        derivative(x, u, u_rear, table, f, r, p, k2, aux)
         for j in range(N):
             x[j] = s[j] + 0.5 * h * k2[j]
         f, r = stage_surfaces(ti + 0.5 * h, x[0], x[2], p, kind, changes)
-        derivative(x, u, table, f, r, p, k3, aux)
+        derivative(x, u, u_rear, table, f, r, p, k3, aux)
         for j in range(N):
             x[j] = s[j] + h * k3[j]
         f, r = stage_surfaces(ti + h, x[0], x[2], p, kind, changes)
-        derivative(x, u, table, f, r, p, k4, aux)
+        derivative(x, u, u_rear, table, f, r, p, k4, aux)
         w = h / 6.0
         s2 = np.empty(N)
         for j in range(N):

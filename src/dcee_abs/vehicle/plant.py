@@ -33,9 +33,10 @@ Modelling decisions (also in ``docs/decisions.md``):
   real height of the centre of gravity.  The slip speed ``V_j`` in eq. (9) is
   the ground speed of the body at the patch; with it the energy balance closes
   exactly.
-* Brakes: only the front wheels, ``T_1 = T_2 = -u`` in eq. (6) for a brake
-  torque magnitude ``u >= 0`` per wheel; a brake never reverses a wheel
-  (:mod:`~dcee_abs.vehicle.brake`).
+* Brakes: the paper's brakes the front wheels only, ``T_1 = T_2 = -u`` in eq. (6)
+  for a brake torque magnitude ``u >= 0`` per wheel; four-wheel braking adds
+  ``T_3 = T_4 = -u_rear`` (per axle: left and right alike, as the rest of the
+  model).  A brake never reverses a wheel (:mod:`~dcee_abs.vehicle.brake`).
 * No aerodynamic drag, rolling resistance or engine braking: a free-rolling car
   keeps its speed, and all deceleration comes from the front tyres.
 """
@@ -201,7 +202,7 @@ class SevenDofPlant:
                          rear.peak_friction_at(Fz[2]), rear.peak_friction_at(Fz[3])])
 
     # ------------------------------------------------------------- dynamics
-    def evaluate(self, t: float, s: np.ndarray, u: float) -> PlantOutputs:
+    def evaluate(self, t: float, s: np.ndarray, u: float, u_rear: float = 0.0) -> PlantOutputs:
         """Forces, slips and the state derivative at time ``t`` [s].
 
         Parameters
@@ -212,22 +213,26 @@ class SevenDofPlant:
             Plant state.
         u : float
             Brake torque magnitude on each front wheel [N m], ``u >= 0``.
+        u_rear : float
+            The same on each rear wheel [N m] (0: the paper's front-only braking).
         """
         s = np.ascontiguousarray(s, dtype=float)
         rows, front, rear, fixed = self._surfaces(t, float(s[StateIndex.X]),
                                                   float(s[StateIndex.PHI]))
         ds = np.empty(N_STATES)
         aux = np.empty((6, 4))
-        kernels.derivative(s, float(u), rows, 0, 1, self._p, ds, aux)
+        kernels.derivative(s, float(u), float(u_rear), rows, 0, 1, self._p, ds, aux)
         V, kappa, mu, Fz, Fx, torque = aux
         return PlantOutputs(V, kappa, mu, Fz, Fx, self._peaks(front, rear, Fz, fixed), torque, ds)
 
-    def derivative(self, t: float, s: np.ndarray, u: float) -> np.ndarray:
+    def derivative(self, t: float, s: np.ndarray, u: float, u_rear: float = 0.0) -> np.ndarray:
         """Time derivative of the state [per s]."""
-        return self.evaluate(t, s, u).dstate
+        return self.evaluate(t, s, u, u_rear).dstate
 
-    def step(self, t: float, s: np.ndarray, u: float, dt: float) -> np.ndarray:
-        """Advance the state by ``dt`` [s] with torque ``u`` [N m] held constant.
+    def step(self, t: float, s: np.ndarray, u: float, dt: float,
+             u_rear: float = 0.0) -> np.ndarray:
+        """Advance the state by ``dt`` [s] with torques ``u`` (each front wheel) and
+        ``u_rear`` (each rear wheel) [N m] held constant.
 
         Fixed-step RK4 over ``ceil(dt / substep)`` equal sub-steps, compiled;
         the surface under each axle is looked up at every RK4 stage.
@@ -236,8 +241,8 @@ class SevenDofPlant:
         s = np.array(s, dtype=float)
         if self._table is not None:
             kind, changes, coefficients = self._table
-            return kernels.rk4(s, float(u), float(t), float(dt), n, self._p, kind, changes,
-                        coefficients)
+            return kernels.rk4(s, float(u), float(u_rear), float(t), float(dt), n, self._p,
+                               kind, changes, coefficients)
         # A road the kernel cannot read: the same RK4, stage surfaces looked up here.
         h = dt / n
         ds = np.empty((4, N_STATES))
@@ -248,7 +253,8 @@ class SevenDofPlant:
                                                    (1.0, 1.0))):
                 x = s if stage == 0 else s + (w * h) * ds[stage - 1]
                 rows = self._surfaces(ti + dt_stage * h, float(x[0]), float(x[2]))[0]
-                kernels.derivative(x, float(u), rows, 0, 1, self._p, ds[stage], aux)
+                kernels.derivative(x, float(u), float(u_rear), rows, 0, 1, self._p, ds[stage],
+                                   aux)
             s = s + (h / 6.0) * (ds[0] + 2.0 * ds[1] + 2.0 * ds[2] + ds[3])
         return s
 
