@@ -132,6 +132,7 @@ def test_interrupted_sweep_loses_only_runs_in_flight(tmp_path):
     (CAMPAIGN + "\nwheel_sensors = [\"toothed:teeth=2\"]\n", "teeth 2"),
     (CAMPAIGN + "\nbody_speed = [\"no\"]\n", "'body_speed'"),
     (CAMPAIGN + "\nfaults = [\"bogus:U@0\"]\n", "'bogus'"),
+    (CAMPAIGN + "\nbrakes = [\"rear\"]\n", "'brakes'"),
     (CAMPAIGN + "\nfaults = [[\"stuck:U@0\"]]\n", "'faults'"),
     ("controllers = [", "not valid TOML"),
 ])
@@ -303,3 +304,17 @@ def test_campaign_brakes_sensors_and_faults_join_the_grid(tmp_path, capsys):
     assert main(["sweep-report", str(out)]) == 0
     report = (out / "summary.md").read_text()
     assert "brake, sensors, faults" in report and "| paper's car |" in report
+
+
+def test_campaign_brakes_all_runs_the_four_wheel_car(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text('controllers = ["oracle"]\nsurfaces = ["wet"]\nspeeds = [6.0]\n'
+                    'seeds = [0]\nbrakes = ["front", "all"]\n')
+    out = tmp_path / "o"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 0
+    rows = pd.read_parquet(out / "runs.parquet").set_index("cell_case")
+    assert sorted(rows.index) == ["", "all brakes"]
+    four, front = rows.loc["all brakes"], rows.loc[""]
+    assert four["brakes"] == "all" and front["brakes"] == "front"
+    assert four["stop_distance_m"] < 0.8 * front["stop_distance_m"]
+    assert 0.99 < four["distance_ratio"] < 1.02            # to the four-wheel bound

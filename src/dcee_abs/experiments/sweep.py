@@ -19,6 +19,7 @@ each a list that joins the grid, in the text of the command line::
     wheel_sensors = ["gaussian", "toothed:teeth=48"]                    # --wheel-sensor
     body_speed    = [true, false]                                       # --no-body-speed
     faults        = ["none", "bias:U:+10%@0", "stuck:omega_f@0.3 nan:U@0.5+0.1"]
+    brakes        = ["front", "all"]                                    # --brakes
 
 A ``faults`` entry is one run's faults, separated by spaces (``none``: no fault).
 
@@ -63,7 +64,7 @@ from ..io import atomic_path
 from ..road import parse_road
 
 KEYS = {"controllers", "surfaces", "speeds", "seeds", "t_max", "timeseries", "settings",
-        "actuators", "wheel_sensors", "body_speed", "faults"}
+        "actuators", "wheel_sensors", "body_speed", "faults", "brakes"}
 
 
 @dataclass(frozen=True)
@@ -81,11 +82,13 @@ class Cell:
     wheel_sensor: str = "gaussian"
     body_speed: bool = True
     faults: tuple = ()
+    brakes: str = "front"
 
     @property
     def case(self) -> str:
         """The brake, sensors and faults in one line (empty for the paper's car)."""
-        parts = [] if self.actuator == "ideal" else [self.actuator]
+        parts = [] if self.brakes == "front" else ["all brakes"]
+        parts += [] if self.actuator == "ideal" else [self.actuator]
         parts += [] if self.wheel_sensor == "gaussian" else [self.wheel_sensor]
         parts += [] if self.body_speed else ["no body speed"]
         return ", ".join(parts + list(self.faults))
@@ -96,7 +99,8 @@ class Cell:
         parts = [self.controller, self.surface, self.speed, self.seed,
                  list(map(list, self.settings)), self.t_max]
         if self.case:                    # (the paper's car keeps the keys it always had)
-            parts.append([self.actuator, self.wheel_sensor, self.body_speed, list(self.faults)])
+            parts.append([self.actuator, self.wheel_sensor, self.body_speed, list(self.faults)]
+                         + ([] if self.brakes == "front" else [self.brakes]))
         text = json.dumps(parts, sort_keys=True)
         digest = hashlib.sha1(text.encode()).hexdigest()[:10]
         slug = re.sub(r"[^A-Za-z0-9.]+", "_", self.surface).strip("_")
@@ -138,7 +142,7 @@ def _sampled_surfaces(spec: dict) -> list[str]:
 
 
 def _cars(data: dict) -> list[tuple]:
-    """``(actuator, wheel sensor, body speed, faults)`` of every combination the
+    """``(actuator, wheel sensor, body speed, faults, brakes)`` of every combination the
     campaign's optional keys ask for, each checked as the command line checks it."""
     from ..faults import parse_fault
     from ..sensors import make_sensors
@@ -180,8 +184,12 @@ def _cars(data: dict) -> list[tuple]:
             except InputError as exc:
                 _fail("faults", f, str(exc))
         fault_sets.append(items)
-    return [(a, w, b, f) for a in actuators for w in wheels for b in dict.fromkeys(bodies)
-            for f in dict.fromkeys(fault_sets)]
+    brakes = listed("brakes", ["front"])
+    for b in brakes:
+        if b not in ("front", "all"):
+            _fail("brakes", b, "must be front or all")
+    return [(a, w, b, f, k) for a in actuators for w in wheels for b in dict.fromkeys(bodies)
+            for f in dict.fromkeys(fault_sets) for k in dict.fromkeys(brakes)]
 
 
 def load_campaign(path) -> Campaign:
@@ -286,7 +294,7 @@ def run_cell(cell: Cell) -> dict:
             sensors = FaultySensors(sensors, list(cell.faults))
         r = simulate(controller, parse_road(cell.surface), cell.speed,
                      seed=np.random.SeedSequence(cell.seed), t_max=cell.t_max,
-                     actuator=cell.actuator, sensors=sensors)
+                     actuator=cell.actuator, sensors=sensors, brakes=cell.brakes)
     except Exception as exc:                      # noqa: BLE001 - recorded, not hidden
         row.update(stopped=False, error=f"{type(exc).__name__}: {exc}")
         return {"row": row}
