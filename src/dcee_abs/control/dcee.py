@@ -143,7 +143,7 @@ class DCEEController:
     gate : float or None
         The inner filter's innovation gate [standard deviations] (see
         :class:`~dcee_abs.estimation.RegularizedParticleFilter`; None: off).
-    rear_slip_share : float
+    rear_friction_share : float
         With all four brakes (``ControlContext.brakes == "all"``): the rear
         axle's torque is this share of the front's, times the ratio of the axle
         loads the filter sees (the rear at the friction DCEE finds at the
@@ -174,7 +174,7 @@ class DCEEController:
                  model_actuator: bool = True,
                  guard: LockGuard | bool | None = None,
                  fault_handling: FaultHandler | bool = True, gate: float | None = 6.0,
-                 rear_slip_share: float = 1.0) -> None:
+                 rear_friction_share: float = 1.0) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
             raise ValueError(f"actions {actions!r} must be two or more finite increments")
@@ -219,9 +219,9 @@ class DCEEController:
         if gate is not None and not gate > 0:
             raise ValueError(f"gate {gate!r} must be > 0 standard deviations or None")
         self.gate = gate
-        if not 0 < rear_slip_share <= 1.5:
-            raise ValueError(f"rear_slip_share {rear_slip_share!r} must be in (0, 1.5]")
-        self.rear_slip_share = float(rear_slip_share)
+        if not 0 < rear_friction_share <= 1.5:
+            raise ValueError(f"rear_friction_share {rear_friction_share!r} must be in (0, 1.5]")
+        self.rear_friction_share = float(rear_friction_share)
         self.filter: RegularizedParticleFilter | None = None
         self._resampler = StratifiedResampler()
         self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
@@ -360,15 +360,15 @@ class DCEEController:
         return context.brakes == "all" and not context.body_speed
 
     def _rear_torque(self, post) -> float:
-        """The rear axle's torque [N m]: the front's, times ``rear_slip_share`` and the
+        """The rear axle's torque [N m]: the front's, times ``rear_friction_share`` and the
         ratio of the axle loads (the rear at the front's friction), released while the
-        rear wheel the filter sees slips past the front (see ``rear_slip_share``)."""
+        rear wheel the filter sees slips past the front (see ``rear_friction_share``)."""
         mean = post.mean
         f = self.filter.model.forces(*(mean[[i]] for i in range(7)))
         kappa_f, kappa_r = float(f.kappa_f[0]), float(f.kappa_r[0])
         Fz_f, Fz_r = float(f.Fz_f[0]), float(f.Fz_r[0])
         base = self._applied if self._brake is not None else self._u
-        u = self.rear_slip_share * base * (Fz_r / Fz_f if Fz_f > 0 else 0.0)
+        u = self.rear_friction_share * base * (Fz_r / Fz_f if Fz_f > 0 else 0.0)
         y = self._y
         lpU, lpw = self._rear_lp
         U = lpU.filter(float(y[0])) if math.isfinite(y[0]) else lpU.value
