@@ -218,7 +218,7 @@ def _deceleration(series, window=0.05):
     return out
 
 
-def assess(k, runs, brakes) -> list[dict]:
+def assess(k, runs) -> list[dict]:
     """The tests as records: name, paragraph, values, pass."""
     tests = []
     zal = {}
@@ -373,7 +373,7 @@ def certify(controller="dcee", brakes="all", actuator="ideal", workers=None):
         _K["k"] = k_values(k_results)
     k = _K["k"]
     runs, _ = run_parallel(_abs_run, abs_jobs(controller, brakes, actuator), workers)
-    return assess(k, runs, brakes)
+    return assess(k, runs)
 
 
 def summary_object(tests, controller, brakes, actuator) -> dict:
