@@ -79,7 +79,9 @@ import numpy as np
 
 from ..vehicle._kernels import force_with_load_transfer
 from .base import ControlContext, Measurement
-from .signals import RingReadingVariance, SpeedConditioner, ring_teeth
+from ..errors import InputError
+from ..sensors import make_sensors
+from .signals import RingReadingVariance, SpeedConditioner
 
 #: Status of a signal and its code in the diagnostics.
 STATUS = {"ok": 0.0, "missing": 1.0, "stuck": 2.0, "implausible": 3.0, "disagree": 4.0,
@@ -172,7 +174,7 @@ class SensorMonitor:
         wheel = (context.u_max + v.R * 1.6 * Fz) / v.I_w
         self._rate = [self.max_deceleration, wheel, self.max_deceleration / v.R]
         self._rear_braked = context.brakes == "all"
-        teeth = ring_teeth(context.wheel_sensor)
+        teeth = _ring_teeth(context.wheel_sensor)
         wheels = teeth is None                    # a ring's reading holds
         self._checked = [True, wheels, wheels]
         self._rings = [None] + [None if wheels else RingReadingVariance(
@@ -403,6 +405,15 @@ def _step_evidence(t: np.ndarray, y: np.ndarray, sd: float) -> float:
         se = sd * math.sqrt(np.linalg.inv(X.T @ X)[2, 2])
         best = max(best, abs(coef[2]) / se)
     return best
+
+
+def _ring_teeth(wheel_sensor: str) -> int | None:
+    """The teeth of the wheel sensor a text names (the sensors' own parser), None for
+    one without a ring, or one of the user's own that the parser does not know."""
+    try:
+        return getattr(make_sensors(wheel_sensor), "teeth", None)
+    except InputError:
+        return None
 
 
 class _RunningMean:

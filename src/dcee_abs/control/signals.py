@@ -148,16 +148,6 @@ class SpeedConditioner:
         return -2.0 * self.Fx / self.vehicle.m
 
 
-def ring_teeth(wheel_sensor: str) -> int | None:
-    """Teeth of a toothed ring from its text (``"toothed:teeth=N"``, 48 when not
-    given), None for any other wheel sensor."""
-    name, _, rest = wheel_sensor.partition(":")
-    if name.strip() != "toothed":
-        return None
-    key, _, value = rest.partition("=")
-    return int(value) if key.strip() == "teeth" else 48
-
-
 class RingReadingVariance:
     """How sure one toothed ring's reading is: its variance [rad^2/s^2], period by period.
 

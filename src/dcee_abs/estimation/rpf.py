@@ -289,6 +289,7 @@ class RegularizedParticleFilter:
         self._scale = (None if variance_scale is None
                        else np.maximum(np.asarray(variance_scale, dtype=float), 1e-12))
         ps = self.particles
+        # (a model of one's own that knows no rear brake still serves front-only braking)
         ps.values = (self.model.predict(ps.values, u_prev, self._rng) if u_rear == 0.0 else
                      self.model.predict(ps.values, u_prev, self._rng, u_rear=u_rear))
         y = self._gated(np.asarray(y, dtype=float))

@@ -117,7 +117,8 @@ def derivative(s, u, u_rear, table, front, rear, p, ds, aux):
         mu, Fx = tyre_force(kappa, Fz, table[front] if j < 2 else table[rear])  # eqs. (7)-(8)
         # Wheel spin, eq. (6); a brake never reverses a wheel (the paper brakes the front
         # wheels only: u_rear = 0).
-        b = brake(u if j < 2 else u_rear, omega)[0]
+        u_j = u if j < 2 else u_rear
+        b = brake(u_j, omega)[0] if u_j != 0.0 else 0.0
         torque = -b
         P_diss += b * omega
         ds[6 + j] = (torque - R * Fx) * (1.0 / p[P_IW])
