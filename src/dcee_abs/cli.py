@@ -212,6 +212,12 @@ def _build_parser() -> argparse.ArgumentParser:
                     help="particles drawn for predicted observations (default 40)")
     dc.add_argument("--sigma-f", type=_positive_float("sigma-f"), default=None,
                     help="hypothetical force measurement std [N] (default 250)")
+    dc.add_argument("--prior", choices=("paper", "mixed", "world"), default=None,
+                    help="the filter's prior: the paper's (default), mixed (a fifth of the "
+                         "particles from SPEC 11's world) or the world box (docs/robustness.md)")
+    dc.add_argument("--guard", action=argparse.BooleanOptionalAction, default=None,
+                    help="the lock guard between DCEE and the brake (default: on with "
+                         "all brakes, off with the front only)")
     return parser
 
 
@@ -418,7 +424,7 @@ def _cmd_reproduce(args) -> int:
 
 def _controller_settings(args) -> dict:
     dcee_only = {"cost": args.cost, "actions": args.actions, "M": args.M,
-                 "sigma_f": args.sigma_f}
+                 "sigma_f": args.sigma_f, "prior": args.prior, "guard": args.guard}
     handling = {}
     if args.no_fault_handling:
         if args.controller not in ("dcee", "csp", "bisection"):

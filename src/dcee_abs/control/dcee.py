@@ -37,7 +37,7 @@ from ..estimation import (DoubleCornerModel, GaussianKernelRegulariser, Regulari
 from ..errors import InputError
 from ..estimation.model import check_substep_settings
 from ..estimation.particles import COL
-from ..estimation.prior import WORLD_PRIOR
+from ..estimation.prior import PRIORS, WORLD_PRIOR, MixturePrior, named_prior
 from ..estimation.rpf import check_particle_count
 from ..paper import DCEE_M, DCEE_SIGMA_F
 from ..road._kernels import slip
@@ -107,9 +107,13 @@ class DCEEController:
     step_ratio_below : float
         The speed under which ``step_ratio`` applies [m/s] (default 1; ``inf``:
         at every speed).
-    prior : UniformPrior, optional
-        The inner filter's prior (default: the paper's, Section V; see
-        :class:`~dcee_abs.estimation.UniformPrior`).
+    prior : UniformPrior, MixturePrior, str or None
+        The inner filter's prior, or its name in
+        :data:`~dcee_abs.estimation.prior.NAMED_PRIORS` ("paper", "world",
+        "mixed") (default: the paper's, Section V; see
+        :class:`~dcee_abs.estimation.UniformPrior`;
+        :data:`~dcee_abs.estimation.prior.MIXED_PRIOR` reaches SPEC 11's world
+        from the first step, ``docs/robustness.md``).
     wide_prior : UniformPrior, True or None
         The filter's prior for when it finds itself lost (see
         :class:`~dcee_abs.estimation.RegularizedParticleFilter`; True:
@@ -169,8 +173,8 @@ class DCEEController:
                  trigger: str = "innovation", roughening=DEFAULT_ROUGHENING,
                  gap_reset: tuple[float, float] | None = DEFAULT_GAP_RESET,
                  relative_roughening=DEFAULT_RELATIVE_ROUGHENING, step_ratio: float = 2.0,
-                 step_ratio_below: float = 1.0, prior: UniformPrior | None = None,
-                 wide_prior: UniformPrior | bool | None = None,
+                 step_ratio_below: float = 1.0, prior: UniformPrior | MixturePrior | None = None,
+                 wide_prior: UniformPrior | MixturePrior | bool | None = None,
                  model_actuator: bool = True,
                  guard: LockGuard | bool | None = None,
                  fault_handling: FaultHandler | bool = True, gate: float | None = 6.0,
@@ -200,12 +204,13 @@ class DCEEController:
         self.step_ratio = float(step_ratio)
         self.step_ratio_below = float(step_ratio_below)
         self.relative_roughening = relative_roughening
-        if prior is not None and not isinstance(prior, UniformPrior):
-            raise ValueError(f"prior {prior!r} must be a UniformPrior")
+        prior = named_prior(prior)
+        if prior is not None and not isinstance(prior, PRIORS):
+            raise ValueError(f"prior {prior!r} must be a UniformPrior or MixturePrior")
         self.prior = prior
         if wide_prior is True:
             wide_prior = WORLD_PRIOR
-        if wide_prior not in (None, False) and not isinstance(wide_prior, UniformPrior):
+        if wide_prior not in (None, False) and not isinstance(wide_prior, PRIORS):
             raise ValueError(f"wide_prior {wide_prior!r} must be a UniformPrior, True or None")
         self.wide_prior = wide_prior or None
         self.model_actuator = bool(model_actuator)

@@ -13,7 +13,7 @@ from .mcmc import MetropolisHastingsMove
 from .model import DoubleCornerModel
 from .particles import (COL, FIELDS, ParticleSet, effective_sample_size, weighted_covariance,
                         weighted_mean)
-from .prior import UniformPrior, physical
+from .prior import MIXED_PRIOR, MixturePrior, UniformPrior, physical
 from .regularisation import GaussianKernelRegulariser, bandwidth, lower_factor
 from .resampling import (RESAMPLERS, MultinomialResampler, ResidualResampler,
                          StratifiedResampler, SystematicResampler)
@@ -23,7 +23,7 @@ from .threshold import AdaptiveThreshold
 
 __all__ = [
     "RegularizedParticleFilter", "Posterior", "ParticleSet", "FIELDS", "COL",
-    "DoubleCornerModel", "UniformPrior", "physical", "GaussianLikelihood",
+    "DoubleCornerModel", "UniformPrior", "MixturePrior", "MIXED_PRIOR", "physical", "GaussianLikelihood",
     "StratifiedResampler", "SystematicResampler", "MultinomialResampler", "ResidualResampler",
     "RESAMPLERS", "AdaptiveThreshold", "GaussianKernelRegulariser", "bandwidth", "lower_factor",
     "MetropolisHastingsMove", "PeakForceUncertaintyTrigger", "InnovationTrigger", "TRIGGERS",

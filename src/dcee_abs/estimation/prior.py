@@ -73,6 +73,101 @@ class UniformPrior:
 WORLD_PRIOR = UniformPrior(B=(4.0, 30.0), C=(1.0, 2.0), D=(0.05, 1.6), E=(-15.0, 2.0))
 
 
+@dataclass(frozen=True)
+class MixturePrior:
+    """A mixture of uniform priors: most particles where the paper looks, some where the
+    world is.
+
+    Each parameter particle is drawn from ``parts[i]`` with probability
+    ``weights[i]``; the states around the first measurement as the first
+    part's.  Its density is ``sum_i w_i 1[x in box_i] / V_i`` (``V_i`` the
+    volume of box i), which the filter's moves take into their acceptance
+    (:meth:`log_density`): a move out of the dense paper box into the sparse
+    world one is accepted only as often as the data pay for it.  The support is
+    the union of the boxes.
+
+    Parameters
+    ----------
+    parts : tuple of UniformPrior
+        The boxes [-] (the first one's ``state_halfwidth`` is used).
+    weights : tuple of float
+        Their probabilities (positive, summing to 1) [-].
+    """
+
+    parts: tuple[UniformPrior, ...]
+    weights: tuple[float, ...]
+
+    def __post_init__(self):
+        if len(self.parts) < 1 or len(self.parts) != len(self.weights):
+            raise ValueError(f"{len(self.parts)} parts and {len(self.weights)} weights: one "
+                             "weight per part, one part at least")
+        if not all(isinstance(p, UniformPrior) for p in self.parts):
+            raise ValueError("every part of a MixturePrior must be a UniformPrior")
+        w = np.asarray(self.weights, dtype=float)
+        if not (np.all(w > 0) and abs(w.sum() - 1.0) < 1e-9):
+            raise ValueError(f"weights {self.weights!r} must be positive and sum to 1")
+        for p in self.parts:
+            lo, hi = p._box
+            if not np.all(hi > lo):
+                raise ValueError(f"part {p!r} has an empty box")
+
+    @property
+    def state_halfwidth(self) -> tuple[float, float, float]:
+        return self.parts[0].state_halfwidth
+
+    def sample_params(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """``(n, 4)`` draws of ``[B, C, D, E]``: a part per particle, then a draw in it."""
+        which = rng.choice(len(self.parts), size=n, p=np.asarray(self.weights))
+        out = np.empty((n, 4))
+        for i, part in enumerate(self.parts):
+            pick = which == i
+            out[pick] = part.sample_params(int(pick.sum()), rng)
+        return out
+
+    def contains(self, values: np.ndarray) -> np.ndarray:
+        """Mask of particles inside any part."""
+        out = self.parts[0].contains(values)
+        for part in self.parts[1:]:
+            out |= part.contains(values)
+        return out
+
+    def log_density(self, values: np.ndarray) -> np.ndarray:
+        """Log of the mixture density of each particle's parameters (-inf outside)."""
+        dens = np.zeros(len(values))
+        for part, w in zip(self.parts, self.weights):
+            lo, hi = part._box
+            dens += w / float(np.prod(hi - lo)) * part.contains(values)
+        with np.errstate(divide="ignore"):
+            return np.log(dens)
+
+    sample = UniformPrior.sample      # (the states as the first part's, the parameters mixed)
+
+    def __str__(self) -> str:
+        return " + ".join(f"{w:g} x {p}" for p, w in zip(self.parts, self.weights))
+
+
+#: The paper's prior with a fifth of the particles drawn from :data:`WORLD_PRIOR`:
+#: support from ice to dry and from flat to sharp-peaked curves, from the first
+#: step (``DCEEController(prior=MIXED_PRIOR)``; measured in ``docs/robustness.md``).
+MIXED_PRIOR = MixturePrior((UniformPrior(), WORLD_PRIOR), (0.8, 0.2))
+
+#: The priors the filter takes.
+PRIORS = (UniformPrior, MixturePrior)
+
+#: Priors by name, for the command line and campaign files (``--prior``, ``prior = "mixed"``).
+NAMED_PRIORS = {"paper": UniformPrior(), "world": WORLD_PRIOR, "mixed": MIXED_PRIOR}
+
+
+def named_prior(prior):
+    """``prior`` itself, or the prior of that name in :data:`NAMED_PRIORS`."""
+    if isinstance(prior, str):
+        try:
+            return NAMED_PRIORS[prior]
+        except KeyError:
+            raise ValueError(f"prior {prior!r} is not one of {', '.join(NAMED_PRIORS)}") from None
+    return prior
+
+
 def physical(values: np.ndarray) -> np.ndarray:
     """Mask of particles whose parameters are physical: ``B > 0, 0 < C <= 2, D > 0``."""
     out = np.empty(len(values), dtype=np.bool_)

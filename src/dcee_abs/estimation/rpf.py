@@ -34,7 +34,7 @@ from .model import DoubleCornerModel
 from . import _kernels as kernels
 from .particles import (COL, FIELDS, ParticleSet, effective_sample_size, take_rows,
                         weighted_covariance, weighted_mean, weighted_variance)
-from .prior import UniformPrior, physical
+from .prior import PRIORS, MixturePrior, UniformPrior, physical
 from .regularisation import GaussianKernelRegulariser
 from .resampling import StratifiedResampler
 from .retrogressive import TRIGGERS
@@ -143,7 +143,9 @@ class RegularizedParticleFilter:
         ``move="none"`` leaves that part out (a plain resampling filter).
     support : {"prior", "physical"}
         Where moved parameters may go: inside the prior's box (default; the MH
-        target is likelihood times prior, and the prior is zero outside it), or
+        target is likelihood times prior, and the prior is zero outside it; a
+        :class:`~dcee_abs.estimation.prior.MixturePrior`'s density enters the
+        acceptance, a uniform prior's is flat), or
         anywhere physical (``B, D > 0``, ``0 < C <= 2``), which lets the
         regularisation's artificial dynamics carry the parameters beyond the
         prior, as the paper's Remark 4 suggests.
@@ -154,7 +156,7 @@ class RegularizedParticleFilter:
     health : LostMonitor, optional
         Says when the filter is lost (:class:`~dcee_abs.estimation.health.LostMonitor`;
         diagnostics ``best_sigma`` and ``lost``).
-    wide_prior : UniformPrior, optional
+    wide_prior : UniformPrior or MixturePrior, optional
         What to do when lost: with a wider prior given, the first time the
         monitor declares the filter lost, the parameter particles are drawn
         again from it (as a retrogressive reset, states kept) and it becomes the
@@ -181,11 +183,11 @@ class RegularizedParticleFilter:
                          "missing", "best_sigma", "lost", "widened", "rejected")
 
     def __init__(self, vehicle: VehicleParams | None = None, n: int = 1000, *, dt: float = 1e-3,
-                 model: DoubleCornerModel | None = None, prior: UniformPrior | None = None,
+                 model: DoubleCornerModel | None = None, prior: UniformPrior | MixturePrior | None = None,
                  likelihood: GaussianLikelihood | None = None, resampler=None, threshold=None,
                  regulariser=None, move=None, trigger=DEFAULT_TRIGGER,
                  support: str = "prior", health: LostMonitor | None = None,
-                 wide_prior: UniformPrior | None = None, gate: float | None = 6.0,
+                 wide_prior: UniformPrior | MixturePrior | None = None, gate: float | None = 6.0,
                  gate_run: int = 3) -> None:
         check_particle_count(n)
         if gate is not None and not gate > 0:
@@ -216,8 +218,8 @@ class RegularizedParticleFilter:
             trigger = TRIGGERS[trigger]()
         self.trigger = trigger
         self.health = health or LostMonitor()
-        if wide_prior is not None and not isinstance(wide_prior, UniformPrior):
-            raise ValueError(f"wide_prior {wide_prior!r} must be a UniformPrior")
+        if wide_prior is not None and not isinstance(wide_prior, PRIORS):
+            raise ValueError(f"wide_prior {wide_prior!r} must be a UniformPrior or MixturePrior")
         self.wide_prior = wide_prior
         self._active_prior = self.prior
         self.particles: ParticleSet | None = None
@@ -419,12 +421,16 @@ class RegularizedParticleFilter:
             ps.values = np.ascontiguousarray(np.where(keep[:, None], proposals, values))
             return float(keep.mean())
 
+        density = getattr(self._active_prior, "log_density", None)   # (a uniform one: flat)
+
         def log_target(x):
-            return self.likelihood.log_likelihood(x[:, :3], y, self._scale)
+            out = self.likelihood.log_likelihood(x[:, :3], y, self._scale)
+            return out if density is None else out + density(x)
 
         # The resampled particles' own likelihood is their parents' (same states).
+        current = loglik[idx] if density is None else loglik[idx] + density(values)
         ps.values, accepted = self.move.move(values, proposals, log_target, self._rng,
-                                             log_target_current=loglik[idx], allowed=allowed)
+                                             log_target_current=current, allowed=allowed)
         return float(accepted.mean())
 
     def _allowed(self, values: np.ndarray) -> np.ndarray:

@@ -23,7 +23,7 @@ import numpy as np
 
 from .. import simulate
 from ..road import ICE, WORLD, parse_road
-from ..estimation.prior import WORLD_PRIOR
+from ..estimation.prior import MIXED_PRIOR, WORLD_PRIOR
 from .common import labelled_controller, run_parallel, table, write_lines
 
 #: The ice surface of the changing roads (peak friction 0.1).
@@ -35,8 +35,9 @@ CHANGES = tuple(f"{a}->{b}@{at}" for a, b in (("dry", ICE_TEXT), (ICE_TEXT, "dry
 
 def roads(n_world: int, n_ice: int) -> list[tuple[str, str, float]]:
     """``(group, road, v0)`` of the campaign."""
-    out = [("world", s.name, 20.0) for s in WORLD.sample(n_world, np.random.default_rng(1))]
-    for s in ICE.sample(n_ice, np.random.default_rng(2)):
+    out = [("world", s.name, 20.0) for s in WORLD.sample(n_world, np.random.default_rng(1))
+           ] if n_world else []
+    for s in ICE.sample(n_ice, np.random.default_rng(2)) if n_ice else ():
         out += [("ice", s.name, v0) for v0 in (10.0, 20.0, 30.0)]
     out += [("change", r, 20.0) for r in CHANGES]
     out += [("paper", r, 20.0) for r in ("dry", "wet", "snow", "dry->wet@0.5s")]
@@ -47,7 +48,8 @@ def roads(n_world: int, n_ice: int) -> list[tuple[str, str, float]]:
 VARIANTS = {"dcee+guard": ("dcee", {"guard": True}),
             "dcee+wide": ("dcee", {"wide_prior": True}),
             "dcee+wide+guard": ("dcee", {"wide_prior": True, "guard": True}),
-            "dcee@world": ("dcee", {"prior": WORLD_PRIOR})}
+            "dcee@world": ("dcee", {"prior": WORLD_PRIOR}),
+            "dcee+mix+guard": ("dcee", {"prior": MIXED_PRIOR, "guard": True})}
 
 
 
@@ -62,6 +64,13 @@ def _one(job):
     return {"distance": m.stop_distance_m if m.stopped else None, "ratio": m.distance_ratio,
             "longest": m.wheel_lock_longest_s, "lock": m.wheel_lock_s, "stopped": m.stopped,
             "released": float(np.mean(r["torque"][10:] == 0.0)) if r["torque"].size > 10 else 0}
+
+
+def _bound_cell(res: list[dict]) -> str:
+    ratios = [r["ratio"] for r in res if r["stopped"]]
+    stopped = "" if len(ratios) == len(res) else f", {len(ratios)}/{len(res)} stopped"
+    return (f"{np.mean(ratios):.4f} / {max(ratios):.4f}" if ratios else "none stopped") + (
+        f", lock {max(r['longest'] for r in res):.3f} s{stopped}")
 
 
 def _pct(x, q):
@@ -97,6 +106,8 @@ def main(argv=None) -> int:
         for group in ("world", "ice", "change", "paper", "all"):
             sel = [(road, seed) for road in rs for seed in range(args.seeds)
                    if group == "all" or road[0] == group]
+            if not sel:
+                continue
             over, longest, stopped = [], [], 0
             for road, seed in sel:
                 res, ora = got[(c, road, seed)], got[("oracle", road, seed)]
@@ -110,6 +121,12 @@ def main(argv=None) -> int:
                          f"{max(longest):.3f}", sum(x > 0.1 for x in longest)])
     lines += [table(["controller", "roads", "runs", "stopped", "over oracle median", "p95",
                      "worst", "longest lock s, worst", "runs with lock > 0.1 s"], rows), ""]
+    paper = [road for road in rs if road[0] == "paper"]
+    lines += ["The paper's roads: distance over the physical bound (the issue's measure), "
+              f"mean / worst over the {args.seeds} seeds, longest lock:", "",
+              table(["road", *args.controllers],
+                    [[road[1], *(_bound_cell([got[(c, road, seed)] for seed in range(args.seeds)])
+                                 for c in args.controllers)] for road in paper]), ""]
     worst = sorted(((got[(args.controllers[-1], road, seed)], road, seed) for road in rs
                     for seed in range(args.seeds) if args.controllers[-1].startswith("dcee")),
                    key=lambda x: -(x[0]["longest"] * 10 + (x[0]["distance"] or 1e9)
