@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from dcee_abs.estimation import MIXED_PRIOR, GaussianLikelihood, MixturePrior, RegularizedParticleFilter, UniformPrior
+from dcee_abs.estimation import (MIXED_PRIOR, GaussianLikelihood, MixturePrior,
+                                  RegularizedParticleFilter, UniformPrior)
 from dcee_abs.estimation.prior import WORLD_PRIOR
 from dcee_abs.vehicle import VehicleParams
 

@@ -114,7 +114,7 @@ class DCEEController:
         :class:`~dcee_abs.estimation.UniformPrior`;
         :data:`~dcee_abs.estimation.prior.MIXED_PRIOR` reaches SPEC 11's world
         from the first step, ``docs/robustness.md``).
-    wide_prior : UniformPrior, True or None
+    wide_prior : UniformPrior, MixturePrior, True or None
         The filter's prior for when it finds itself lost (see
         :class:`~dcee_abs.estimation.RegularizedParticleFilter`; True:
         :data:`~dcee_abs.estimation.prior.WORLD_PRIOR`).  None: the filter
@@ -211,7 +211,8 @@ class DCEEController:
         if wide_prior is True:
             wide_prior = WORLD_PRIOR
         if wide_prior not in (None, False) and not isinstance(wide_prior, PRIORS):
-            raise ValueError(f"wide_prior {wide_prior!r} must be a UniformPrior, True or None")
+            raise ValueError(f"wide_prior {wide_prior!r} must be a UniformPrior, a MixturePrior, "
+                             "True or None")
         self.wide_prior = wide_prior or None
         self.model_actuator = bool(model_actuator)
         if guard is True:

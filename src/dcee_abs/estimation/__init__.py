@@ -23,7 +23,8 @@ from .threshold import AdaptiveThreshold
 
 __all__ = [
     "RegularizedParticleFilter", "Posterior", "ParticleSet", "FIELDS", "COL",
-    "DoubleCornerModel", "UniformPrior", "MixturePrior", "MIXED_PRIOR", "physical", "GaussianLikelihood",
+    "DoubleCornerModel", "UniformPrior", "MixturePrior", "MIXED_PRIOR", "physical",
+    "GaussianLikelihood",
     "StratifiedResampler", "SystematicResampler", "MultinomialResampler", "ResidualResampler",
     "RESAMPLERS", "AdaptiveThreshold", "GaussianKernelRegulariser", "bandwidth", "lower_factor",
     "MetropolisHastingsMove", "PeakForceUncertaintyTrigger", "InnovationTrigger", "TRIGGERS",

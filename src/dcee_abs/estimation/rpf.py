@@ -183,7 +183,8 @@ class RegularizedParticleFilter:
                          "missing", "best_sigma", "lost", "widened", "rejected")
 
     def __init__(self, vehicle: VehicleParams | None = None, n: int = 1000, *, dt: float = 1e-3,
-                 model: DoubleCornerModel | None = None, prior: UniformPrior | MixturePrior | None = None,
+                 model: DoubleCornerModel | None = None,
+                 prior: UniformPrior | MixturePrior | None = None,
                  likelihood: GaussianLikelihood | None = None, resampler=None, threshold=None,
                  regulariser=None, move=None, trigger=DEFAULT_TRIGGER,
                  support: str = "prior", health: LostMonitor | None = None,

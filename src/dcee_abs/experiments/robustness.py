@@ -23,7 +23,7 @@ import numpy as np
 
 from .. import simulate
 from ..road import ICE, WORLD, parse_road
-from ..estimation.prior import MIXED_PRIOR, WORLD_PRIOR
+from ..estimation.prior import MIXED_PRIOR, WORLD_PRIOR, MixturePrior, UniformPrior
 from .common import labelled_controller, run_parallel, table, write_lines
 
 #: The ice surface of the changing roads (peak friction 0.1).
@@ -49,7 +49,9 @@ VARIANTS = {"dcee+guard": ("dcee", {"guard": True}),
             "dcee+wide": ("dcee", {"wide_prior": True}),
             "dcee+wide+guard": ("dcee", {"wide_prior": True, "guard": True}),
             "dcee@world": ("dcee", {"prior": WORLD_PRIOR}),
-            "dcee+mix+guard": ("dcee", {"prior": MIXED_PRIOR, "guard": True})}
+            "dcee+mix+guard": ("dcee", {"prior": MIXED_PRIOR, "guard": True}),
+            "dcee+mix0.1+guard": ("dcee", {"prior": MixturePrior((UniformPrior(), WORLD_PRIOR),
+                                                                 (0.9, 0.1)), "guard": True})}
 
 
 
