@@ -20,3 +20,18 @@ def test_the_fault_matrix_writes_one_row_per_case(tmp_path, monkeypatch):
     assert [r[8] for r in rows[:5]] == ["0/1"] * 5               # no false alarm
     assert rows[5][8].startswith("1/1, worst 0.0")               # the zero: declared at once
     assert rows[6][8].startswith("1/1, worst 0.0")               # the bias: at the start vote
+
+
+def test_the_robustness_study_tables_the_groups_and_the_papers_roads(tmp_path, monkeypatch):
+    from dcee_abs.experiments import robustness
+    monkeypatch.setattr(robustness, "roads", lambda n_world, n_ice: [
+        ("change", "dry->wet@0.5s", 8.0), ("paper", "dry", 8.0), ("paper", "wet", 8.0)])
+    out = tmp_path / "rb.md"
+    assert robustness.main(["--out", str(out), "--world", "0", "--ice", "0", "--seeds", "2",
+                            "--controllers", "csp", "--workers", "1"]) == 0
+    text = out.read_text()
+    assert "--world 0 --ice 0 --seeds 2 --controllers csp" in text
+    groups = [line.split(" | ")[1] for line in text.splitlines() if line.startswith("| csp |")]
+    assert groups == ["change", "paper", "all"]                # no empty world or ice rows
+    paper = [line for line in text.splitlines() if line.startswith("| dry |")]
+    assert len(paper) == 1 and " / " in paper[0] and "lock 0.000 s" in paper[0]
