@@ -134,11 +134,16 @@ class MixturePrior:
     def log_density(self, values: np.ndarray) -> np.ndarray:
         """Log of the mixture density of each particle's parameters (-inf outside)."""
         dens = np.zeros(len(values))
-        for part, w in zip(self.parts, self.weights):
-            lo, hi = part._box
-            dens += w / float(np.prod(hi - lo)) * part.contains(values)
+        for part, level in zip(self.parts, self._levels):
+            dens += level * part.contains(values)
         with np.errstate(divide="ignore"):
             return np.log(dens)
+
+    @cached_property
+    def _levels(self) -> tuple[float, ...]:
+        """Each part's weight over its volume: its density inside its box."""
+        return tuple(w / float(np.prod(p._box[1] - p._box[0]))
+                     for p, w in zip(self.parts, self.weights))
 
     sample = UniformPrior.sample      # (the states as the first part's, the parameters mixed)
 
