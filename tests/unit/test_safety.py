@@ -22,7 +22,7 @@ def meas(k, U, slip, u_prev):
     return Measurement(k, k * 1e-3, np.array([U, omega, U / VEH.R]), u_prev)
 
 
-def test_a_wheel_going_to_lock_is_released_and_then_held_below_its_torque():
+def test_a_wheel_going_to_lock_is_released_and_then_reapplied_in_steps():
     g = guard()
     for k in range(60):                        # settle the filters at slip -0.05
         g.apply(meas(k, 20.0, -0.05, 1500.0), 1500.0)
@@ -30,9 +30,105 @@ def test_a_wheel_going_to_lock_is_released_and_then_held_below_its_torque():
     for k in range(60, 120):                   # the slip runs away past 0.3
         u = g.apply(meas(k, 20.0, -0.6, 2000.0), 2500.0)
     assert g.diagnostics["guard_release"] == 1.0 and u <= 0.5 * 2000.0
-    for k in range(120, 200):                  # recovered: DCEE asks for a lot again
-        u = g.apply(meas(k, 20.0, -0.05, 500.0), 2900.0)
-    assert g.diagnostics["guard_release"] == 0.0 and u <= 0.9 * 2000.0 + 1e-9
+    k = 120
+    while g.diagnostics["guard_release"] == 1.0:   # recovered
+        u = g.apply(meas(k, 20.0, -0.02, u), 2900.0)
+        k += 1
+    assert u <= 0.9 * 2000.0 + 1e-9            # not straight back to the old torque
+    start = u
+    for _ in range(50):                        # pressed against: it doubles in 0.1 s
+        u = g.apply(meas(k, 20.0, -0.02, u), 2900.0)
+        k += 1
+    assert u == pytest.approx(2.0 ** 0.5 * start, rel=0.02)
+    for _ in range(100):                       # not pressed against: it does not grow
+        g.apply(meas(k, 20.0, -0.02, 500.0), 500.0)
+        k += 1
+    assert g.apply(meas(k, 20.0, -0.02, 500.0), 2900.0) == pytest.approx(u, rel=0.02)
+
+
+def ice_spin_up(g, k, curve=(24.9, 1.96, 0.083, -7.3), slip0=-0.35, U=20.0):
+    """A front wheel released at ``slip0`` spinning up on a sharp ice curve (the
+    wheel equation at constant body speed, exact measurements); returns the
+    period after the release ended and the guard's last torque."""
+    from dcee_abs.road._kernels import magic_formula_ufunc
+    Fz = VEH.static_axle_loads[0] / 2
+    omega, u = U * (1 + slip0) / VEH.R, 0.0
+    while True:
+        kappa = omega * VEH.R / U - 1.0
+        y = np.array([U, omega, U / VEH.R])
+        u = g.apply(Measurement(k, k * 1e-3, y, u), 3000.0)
+        k += 1
+        if g.diagnostics["guard_release"] == 0.0 or k > 5000:
+            return k, u
+        mu = -float(magic_formula_ufunc(kappa, *curve))          # (braking: kappa < 0)
+        omega += 1e-3 * (mu * Fz * VEH.R - u) / VEH.I_w
+
+
+def test_a_slow_spin_up_teaches_where_the_peak_is_and_what_torque_the_tyre_carries():
+    g = guard()
+    for k in range(60):                        # the wheel runs away on ice
+        g.apply(meas(k, 20.0, -0.02 - 0.006 * k, 2000.0), 2000.0)
+    assert g.diagnostics["guard_release"] == 1.0
+    k, u = ice_spin_up(g, 60)
+    assert 60 + 100 < k < 5000                 # a slow spin-up: over 0.1 s
+    peak_torque = 0.083 * VEH.static_axle_loads[0] / 2 * VEH.R
+    assert u <= 1.3 * peak_torque              # re-applied near what the tyre carried
+    # the peak is now known to lie below slip 0.05: a slip of 0.15 is a lock
+    for j in range(k, k + 40):
+        g.apply(meas(j, 20.0, -0.15, u), u)
+    assert g.diagnostics["guard_release"] == 1.0
+
+
+def test_what_was_learnt_on_ice_is_forgotten_when_the_road_grips():
+    g = guard()
+    for k in range(60):
+        g.apply(meas(k, 20.0, -0.02 - 0.006 * k, 2000.0), 2000.0)
+    k, u = ice_spin_up(g, 60)
+    # dry: at slip -0.1 the wheel carries 1500 N m (mu near 0.9)
+    for j in range(k, k + 300):
+        u = g.apply(meas(j, 20.0, -0.05, 1500.0), 2900.0)
+    assert u == 2900.0                          # no ceiling left
+    for j in range(k + 300, k + 340):           # and slip 0.15 is dry's working range
+        g.apply(meas(j, 20.0, -0.15, 1500.0), 1500.0)
+    assert g.diagnostics["guard_release"] == 0.0
+
+
+@pytest.mark.parametrize("U, slip, released", [
+    (20.0, -0.13, True),       # a release begins at 0.1 here
+    (5.0, -0.13, False),       # ... but not within five sigma of a slow wheel's noise
+    (3.0, -0.4, False),        # below 15 km/h only a locked wheel is released
+    (3.0, -0.8, True),
+    (1.5, -0.95, False),       # below 7 km/h none
+])
+def test_where_a_release_begins(U, slip, released):
+    g = LockGuard(slip_release=0.1)
+    g.reset(ControlContext(VEH, 1e-3, 3000.0, np.random.default_rng(0)))
+    for k in range(80):
+        g.apply(meas(k, U, slip, 500.0), 500.0)
+    assert (g.diagnostics["guard_releases"] > 0) == released
+
+
+class FullTorqueBehindTheGuard:
+    """The worst controller there is, always asking for the most torque, behind the guard."""
+
+    name = "full+guard"
+
+    def reset(self, context):
+        self.guard = LockGuard()
+        self.guard.reset(context)
+        self.u_max = context.u_max
+
+    def step(self, measurement):
+        return self.guard.apply(measurement, self.u_max)
+
+
+@pytest.mark.parametrize("road", ["dry", "wet", "snow", "12,1.5,0.1,0.5"])
+def test_the_guard_alone_makes_full_torque_an_abs(road):
+    """R13-H asks an ABS for an adhesion utilisation of 0.75 at least: within 1/0.75 of
+    the bound, and no lock."""
+    m = simulate(FullTorqueBehindTheGuard(), road, 20.0, seed=0).metrics
+    assert m.stopped and m.wheel_lock_longest_s <= 0.1
+    assert m.distance_ratio <= 1.0 / 0.75
 
 
 def test_the_floor_and_the_fallback_keep_braking():

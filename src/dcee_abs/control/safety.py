@@ -9,9 +9,19 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   :class:`~dcee_abs.control.signals.SpeedConditioner`) it forms the front slip;
   when it passes ``-slip_release`` above ``lock_speed`` (15 km/h) the wheel is going to
   lock on whatever surface this is, and the torque is cut by ``release_factor``
-  every period until the slip is back within ``slip_recover``.  The torque at
-  which the release began is then a ceiling (times ``hold_factor``) for
-  ``hold_time``, so the controller cannot drive the wheel straight back.
+  every period until the slip is back within ``slip_recover``.  Between 7 and
+  15 km/h only a wheel past ``slip_locked`` is released.
+* **Re-apply in steps.**  After a release the torque has a ceiling that doubles
+  every ``reapply_doubling`` while the torque presses against it (within 0.9
+  of it), as production ABS builds pressure again in steps rather than at
+  once; it lasts until the next release, or ``peak_memory`` without one, or
+  until the road grips better (below).  It starts at ``hold_factor`` times the torque at which
+  the release began, or, if less, at ``reapply_margin`` times the torque the
+  tyre showed it can carry while the wheel spun up (the largest ``mu`` of the
+  release, below).  On a curve whose friction collapses behind a peak at a
+  small slip (ice, C near 2) a controller that jumps back to its old torque
+  drives the wheel straight back to where it holds 0.01 of friction and takes
+  a second to spin up again.
 * **The peak, as the wheel shows it.** While the torque is released the
   wheel spins up, and the friction it shows (from its own acceleration, the
   baselines' estimate ``mu``) rises as the slip comes back over the peak of
@@ -20,10 +30,16 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   of its largest value: on a curve whose peak lies at a slip of 0.02 (C near
   2, friction collapsing behind it) ending a release at a fixed slip of 0.15
   (as this guard first did) left the wheel behind the peak for good.  The
-  slip where ``mu`` was largest is remembered for ``peak_memory`` (the road may
-  change): the floor acts only below it, a release begins already at twice it
-  (never later than ``slip_release``), and the fallback holds at most 0.8
-  times it.
+  slip where ``mu`` was largest is remembered: the floor acts only below it, a
+  release begins already at twice it (never later than ``slip_release``), and
+  the fallback holds at most 0.8 times it.  A release that lasted
+  ``learn_time`` or more with ``mu`` rising to its end teaches the same: the
+  wheel spun up slowly (a friction below about 0.16 behind the peak), and the
+  peak lies at or below the slip where it ended.  What was learnt is forgotten
+  ``peak_memory`` after the release that taught it, or at once when the wheel
+  shows a friction well above the peak it learnt (``2 mu + 0.1``: the road
+  got better, and a peak learnt on ice would make the guard release in dry's
+  working range).
 * **Floor.** Outside a release, and while the slip is within ``slip_recover``
   (or within the slip of the peak the wheel has shown, if that is less),
   the torque is at least ``floor_friction`` times the front tyre's static load
@@ -63,9 +79,15 @@ class LockGuard:
         Slip magnitude below which the release ends [-].
     release_factor : float
         Torque multiplier per period while releasing [-].
-    hold_factor, hold_time : float
-        After a release the torque stays below ``hold_factor`` times the torque
-        at which it began [-], for ``hold_time`` [s].
+    hold_factor : float
+        After a release the torque's ceiling starts at ``hold_factor`` times the
+        torque at which the release began, or lower (``reapply_margin``) [-].
+    reapply_doubling : float
+        Time in which that ceiling doubles while the torque presses against it [s].
+    reapply_margin : float or None
+        The ceiling starts at most at this multiple of the torque the tyre
+        showed during the release (the largest ``mu``, at its quasi-static load,
+        times the radius) [-]; None: not used.
     floor_friction : float
         Friction of the floor torque [-].
     stall_time : float
@@ -78,13 +100,27 @@ class LockGuard:
         that estimate) since the release began and then fallen below
         ``recover_fraction`` of its largest value in the release [-].
     peak_memory : float
-        How long the peak the wheel showed is remembered [s]: the road may
-        change (a peak learnt on ice would make the guard release in dry's
-        working range).
+        How long the peak the wheel showed is remembered after the release
+        that showed it [s]: the road may change (a peak learnt on ice would
+        make the guard release in dry's working range).
+    learn_time : float
+        A release this long [s] whose ``mu`` rose to its end teaches that the
+        peak is at or below the slip where it ended.
     lock_speed : float
-        Body speed below which releases stop [m/s] (default 15 km/h, the speed
-        of SPEC 11's lock rule: below it a lock is allowed, and the measured
-        slip is mostly sensor noise: 0.2 m/s over 4 m/s).
+        Body speed below which a release begins only past ``slip_locked`` [m/s]
+        (default 15 km/h, the speed of SPEC 11's lock rule: below it a lock is
+        allowed, and a controller may well brake at a large slip there).
+    crawl_speed, slip_locked : float
+        Body speed below which releases stop [m/s] (7 km/h, where production
+        ABS steps aside), and the slip past which a wheel counts as locked
+        between it and ``lock_speed`` [-].  On ice whose locked friction is
+        0.01 a wheel left locked at 15 km/h takes two minutes to stop the car.
+    slip_noise_speed : float
+        A release begins only at a slip above this over the body speed [m/s]:
+        five standard deviations of the measured slip, which is 0.16 m/s over
+        ``U`` with the paper's sensors (measured through
+        :class:`~dcee_abs.control.signals.SpeedConditioner`), so that the
+        noise of a slow wheel is not taken for a lock.
     min_speed : float
         Body speed below which the floor and the fallback step aside too [m/s].
     """
@@ -93,14 +129,19 @@ class LockGuard:
     slip_recover: float = 0.05
     release_factor: float = 0.5
     hold_factor: float = 0.9
-    hold_time: float = 0.3
+    reapply_doubling: float = 0.1
+    reapply_margin: float | None = 1.25
     floor_friction: float = 0.03
     stall_time: float = 0.2
     fallback_slip: float = -0.06
     peak_rise: float = 0.1
     peak_memory: float = 1.0
     recover_fraction: float = 0.8
+    learn_time: float = 0.1
     lock_speed: float = 15.0 / 3.6
+    crawl_speed: float = 7.0 / 3.6
+    slip_locked: float = 0.5
+    slip_noise_speed: float = 0.8
     min_speed: float = 1.0
     diagnostics: dict = field(default_factory=dict, init=False)
 
@@ -112,8 +153,10 @@ class LockGuard:
                              f"{self.slip_release!r} must satisfy 0 < recover < release < 1")
         if not (0 < self.release_factor < 1 and 0 < self.hold_factor <= 1):
             raise ValueError("release_factor must be in (0, 1) and hold_factor in (0, 1]")
-        if not (self.floor_friction >= 0 and self.stall_time > 0 and self.hold_time >= 0):
-            raise ValueError("floor_friction >= 0, stall_time > 0 and hold_time >= 0 needed")
+        if not (self.floor_friction >= 0 and self.stall_time > 0 and self.reapply_doubling > 0):
+            raise ValueError("floor_friction >= 0, stall_time > 0 and reapply_doubling > 0 needed")
+        if self.reapply_margin is not None and not self.reapply_margin > 0:
+            raise ValueError(f"reapply_margin {self.reapply_margin!r} must be > 0 or None")
         if not -1 < self.fallback_slip < 0:
             raise ValueError(f"fallback_slip {self.fallback_slip!r} must be in (-1, 0)")
 
@@ -123,58 +166,76 @@ class LockGuard:
         self._sc = SpeedConditioner(v, context.dt)
         self._floor = v.R * self.floor_friction * v.static_axle_loads[0] / 2.0
         self._releasing = False
-        self._ceiling = float("inf")
-        self._ceiling_until = -1.0
+        self._ceiling = math.inf                   # the re-apply ceiling at _ceiling_t [N m]
+        self._ceiling_t = 0.0
         self._stalled_for = 0.0
         self._releases = 0
         self._peak_slip = self.slip_recover       # slip below which the floor may act
         self._start_slip = self.slip_release      # slip that starts a release
         self._peak_seen_t = math.inf              # when the wheel last showed its peak
+        self._peak_mu = math.inf                  # the friction it showed there [-]
         self.diagnostics = dict.fromkeys(self.fields, 0.0)
 
     def apply(self, measurement: Measurement, proposed: float) -> float:
         """The torque to apply [N m] given the controller's ``proposed`` one."""
         sc, t, dt = self._sc, measurement.t, self._ctx.dt
         sc.update(measurement.y, measurement.u_prev)
-        if t - self._peak_seen_t > self.peak_memory:    # the road may have changed: forget
+        if not self._releasing and (t - self._peak_seen_t > self.peak_memory
+                                    or sc.mu > 2.0 * self._peak_mu + 0.1):
+            # the road may have changed, or has (it grips better): forget
             self._peak_slip, self._start_slip = self.slip_recover, self.slip_release
+            self._peak_seen_t = self._peak_mu = self._ceiling = math.inf
         u = proposed
         fallback = False
         if sc.U > self.min_speed:
-            if self._releasing and sc.U <= self.lock_speed:
+            if self._releasing and sc.U <= self.crawl_speed:
                 self._releasing = False
-            if (not self._releasing and sc.U > self.lock_speed
-                    and sc.kappa < -self._start_slip):
+            start = self._start_slip if sc.U > self.lock_speed else self.slip_locked
+            if (not self._releasing and sc.U > self.crawl_speed
+                    and sc.kappa < -max(start, self.slip_noise_speed / sc.U)):
                 self._releasing = True
                 self._releases += 1
-                self._ceiling = self.hold_factor * measurement.u_prev
+                self._u_start = measurement.u_prev
                 self._release_t = t
                 self._mu_start = self._mu_max = math.inf
+                self._mu_trace = []
             if self._releasing:
                 # The friction estimate follows the wheel's acceleration through a
                 # 10 Hz filter: the torque's drop shows in it for a few tens of ms.
                 if t - self._release_t >= 0.05:
-                    if self._mu_start == math.inf:
-                        self._mu_start = self._mu_max = sc.mu
+                    # The rise is counted from the lowest mu of the release (what the
+                    # filter still holds of the braked wheel before it fades; a
+                    # negative mu is its lag).
+                    if sc.mu < self._mu_start:
+                        self._mu_start = self._mu_max = max(sc.mu, 0.0)
                         self._kappa_at_max = sc.kappa
                     if sc.mu > self._mu_max:
                         self._mu_max, self._kappa_at_max = sc.mu, sc.kappa
-                rise = self._mu_max - self._mu_start     # (0.02 at least: above the noise)
-                over_the_peak = (math.isfinite(rise)
-                                 and rise > max(self.peak_rise * self._mu_start, 0.02)
-                                 and sc.mu < self.recover_fraction * self._mu_max)
+                    self._mu_trace.append(sc.mu)
+                # The rise must pass 0.03 at least: the noise of mu, about 0.01 (1 sigma).
+                rose = (self._mu_max - self._mu_start
+                        > max(self.peak_rise * self._mu_start, 0.03))   # (False while inf)
+                over_the_peak = rose and sc.mu < self.recover_fraction * self._mu_max
                 if sc.kappa > -self.slip_recover or over_the_peak:
                     self._releasing = False
-                    self._ceiling_until = t + self.hold_time
-                    if over_the_peak:             # the wheel has shown where the peak is
+                    if over_the_peak or (t - self._release_t >= self.learn_time
+                                         and self._rose_to_the_end()):
+                        # the wheel has shown where the peak is (or that it is nearer)
                         self._peak_slip = min(self._peak_slip, -self._kappa_at_max)
                         self._start_slip = min(self.slip_release, 2.0 * self._peak_slip)
-                        self._peak_seen_t = t
+                        self._peak_seen_t, self._peak_mu = t, self._mu_max
+                    ceiling = self.hold_factor * self._u_start
+                    if math.isfinite(self._mu_max) and self.reapply_margin is not None:
+                        ceiling = min(ceiling, self.reapply_margin * self._mu_max
+                                      * self._ctx.vehicle.R * sc.load_at_friction(self._mu_max))
+                    # (never below the floor: a release begun at no torque starts there)
+                    self._ceiling, self._ceiling_t = max(ceiling, self._floor), t
                 else:
                     u = min(u, self.release_factor * measurement.u_prev)
             if not self._releasing:
-                if t <= self._ceiling_until:
-                    u = min(u, self._ceiling)
+                if measurement.u_prev >= 0.9 * self._ceiling:   # pressed against: it grows
+                    self._ceiling *= 2.0 ** (dt / self.reapply_doubling)
+                u = min(u, self._ceiling)
                 self._stalled_for = self._stalled_for + dt if proposed < self._floor else 0.0
                 if sc.kappa > -self._peak_slip:         # not past the peak: brake at least this
                     if self._stalled_for >= self.stall_time:
@@ -188,3 +249,16 @@ class LockGuard:
                             "guard_fallback": float(fallback),
                             "guard_releases": float(self._releases)}
         return u
+
+    def _rose_to_the_end(self) -> bool:
+        """Whether the friction the wheel showed rose to the end of this release: its
+        mean over the last quarter passes the first half's by half, and by 0.005 (the
+        means, over a tenth of a second and more, are sure to about 0.002)."""
+        trace = self._mu_trace
+        n = len(trace)
+        if n < 8:
+            return False
+        first = sum(trace[: n // 2]) / (n // 2)
+        last = sum(trace[3 * n // 4:]) / (n - 3 * n // 4)
+        return last > first + 0.005 and last > 1.5 * max(first, 0.0)
+

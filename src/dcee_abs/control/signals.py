@@ -136,6 +136,11 @@ class SpeedConditioner:
         # through the load transfer; one fixed-point step from the raw force.
         self.Fx = -self.mu * self._load(-self.mu * self._load(Fx_raw))
 
+    def load_at_friction(self, mu: float) -> float:
+        """Quasi-static normal load of one front tyre braking at friction ``mu`` [N]
+        (one fixed-point step through the load transfer, as ``Fx``)."""
+        return self._load(-mu * self._load(0.0))
+
     def _load(self, Fx: float) -> float:
         """Quasi-static normal load of one front tyre under front force ``Fx`` [N]."""
         v = self.vehicle
