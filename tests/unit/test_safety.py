@@ -46,6 +46,23 @@ def test_a_wheel_going_to_lock_is_released_and_then_reapplied_in_steps():
     assert g.apply(meas(k, 20.0, -0.02, 500.0), 2900.0) == pytest.approx(u, rel=0.02)
 
 
+def test_below_15_kmh_the_ceiling_no_longer_grows():
+    g = guard()
+    for k in range(60):
+        g.apply(meas(k, 20.0, -0.05, 1500.0), 1500.0)
+    for k in range(60, 120):
+        u = g.apply(meas(k, 20.0, -0.6, 2000.0), 2500.0)
+    k = 120
+    while g.diagnostics["guard_release"] == 1.0:
+        u = g.apply(meas(k, 20.0, -0.02, u), 2900.0)
+        k += 1
+    for j in range(k, k + 300):                # the car is slow now (the filters follow)
+        u = g.apply(meas(j, 3.0, -0.02, u), 2900.0)
+    assert u <= 0.9 * 2000.0 * 2.0 ** (0.1 / 0.1)   # grew only while above 15 km/h
+    later = [g.apply(meas(j, 3.0, -0.02, u), 2900.0) for j in range(k + 300, k + 400)]
+    assert max(later) == pytest.approx(u)
+
+
 def ice_spin_up(g, k, curve=(24.9, 1.96, 0.083, -7.3), slip0=-0.35, U=20.0):
     """A front wheel released at ``slip0`` spinning up on a sharp ice curve (the
     wheel equation at constant body speed, exact measurements); returns the

@@ -14,8 +14,8 @@ beliefs, so a wrong estimate cannot talk it out of acting:
 * **Re-apply in steps.**  After a release the torque has a ceiling that doubles
   every ``reapply_doubling`` while the torque presses against it (within 0.9
   of it), as production ABS builds pressure again in steps rather than at
-  once; it lasts until the next release, or ``peak_memory`` without one, or
-  until the road grips better (below).  It starts at ``hold_factor`` times the torque at which
+  once; it lasts until the next release or until the road grips better
+  (below), and below ``lock_speed`` it stops growing.  It starts at ``hold_factor`` times the torque at which
   the release began, or, if less, at ``reapply_margin`` times the torque the
   tyre showed it can carry while the wheel spun up (the largest ``mu`` of the
   release, below).  On a curve whose friction collapses behind a peak at a
@@ -233,7 +233,9 @@ class LockGuard:
                 else:
                     u = min(u, self.release_factor * measurement.u_prev)
             if not self._releasing:
-                if measurement.u_prev >= 0.9 * self._ceiling:   # pressed against: it grows
+                # Pressed against, it grows; not below lock_speed, where the measured
+                # slip no longer shows a peak at a slip of 0.02 (noise 0.16 m/s over U).
+                if measurement.u_prev >= 0.9 * self._ceiling and sc.U > self.lock_speed:
                     self._ceiling *= 2.0 ** (dt / self.reapply_doubling)
                 u = min(u, self._ceiling)
                 self._stalled_for = self._stalled_for + dt if proposed < self._floor else 0.0
