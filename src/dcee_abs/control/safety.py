@@ -15,10 +15,11 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   every ``reapply_doubling`` while the torque presses against it (within 0.9
   of it), as production ABS builds pressure again in steps rather than at
   once; it lasts until the next release or until the road grips better
-  (below), and below ``lock_speed`` it stops growing.  It starts at ``hold_factor`` times the torque at which
-  the release began, or, if less, at ``reapply_margin`` times the torque the
-  tyre showed it can carry while the wheel spun up (the largest ``mu`` of the
-  release, below).  On a curve whose friction collapses behind a peak at a
+  (below), and below ``lock_speed`` it stops growing.  It starts at
+  ``hold_factor`` times the torque at which the release began, or, if less, at
+  ``reapply_margin`` times the torque the tyre showed it can carry while the
+  wheel spun up (the largest ``mu`` of the release after its lowest, below).
+  On a curve whose friction collapses behind a peak at a
   small slip (ice, C near 2) a controller that jumps back to its old torque
   drives the wheel straight back to where it holds 0.01 of friction and takes
   a second to spin up again.
@@ -166,8 +167,7 @@ class LockGuard:
         self._sc = SpeedConditioner(v, context.dt)
         self._floor = v.R * self.floor_friction * v.static_axle_loads[0] / 2.0
         self._releasing = False
-        self._ceiling = math.inf                   # the re-apply ceiling at _ceiling_t [N m]
-        self._ceiling_t = 0.0
+        self._ceiling = math.inf                   # the re-apply ceiling [N m]
         self._stalled_for = 0.0
         self._releases = 0
         self._peak_slip = self.slip_recover       # slip below which the floor may act
@@ -229,7 +229,7 @@ class LockGuard:
                         ceiling = min(ceiling, self.reapply_margin * self._mu_max
                                       * self._ctx.vehicle.R * sc.load_at_friction(self._mu_max))
                     # (never below the floor: a release begun at no torque starts there)
-                    self._ceiling, self._ceiling_t = max(ceiling, self._floor), t
+                    self._ceiling = max(ceiling, self._floor)
                 else:
                     u = min(u, self.release_factor * measurement.u_prev)
             if not self._releasing:
