@@ -101,7 +101,7 @@ def test_what_was_learnt_on_ice_is_forgotten_when_the_road_grips():
     for k in range(60):
         g.apply(meas(k, 20.0, -0.02 - 0.006 * k, 2000.0), 2000.0)
     k, u = ice_spin_up(g, 60)
-    # dry: at slip -0.1 the wheel carries 1500 N m (mu near 0.9)
+    # dry: the wheel carries 1500 N m at a slip of 0.05 (a friction near 1.1)
     for j in range(k, k + 300):
         u = g.apply(meas(j, 20.0, -0.05, 1500.0), 2900.0)
     assert u == 2900.0                          # no ceiling left
