@@ -97,8 +97,8 @@ class LockGuard:
         Slip the fallback holds [-] (negative).
     peak_rise, recover_fraction : float
         A release also ends when the friction shown by the wheel has risen by
-        the fraction ``peak_rise`` (and by 0.02 at least, above the noise of
-        that estimate) since the release began and then fallen below
+        the fraction ``peak_rise`` (and by 0.03 at least, three times the noise
+        of that estimate) from its lowest in the release and then fallen below
         ``recover_fraction`` of its largest value in the release [-].
     peak_memory : float
         How long the peak the wheel showed is remembered after the release
