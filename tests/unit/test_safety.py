@@ -46,21 +46,29 @@ def test_a_wheel_going_to_lock_is_released_and_then_reapplied_in_steps():
     assert g.apply(meas(k, 20.0, -0.02, 500.0), 2900.0) == pytest.approx(u, rel=0.02)
 
 
-def test_below_15_kmh_the_ceiling_no_longer_grows():
+@pytest.mark.parametrize("periods, grows", [(10, True), (40, True), (150, False)])
+def test_below_15_kmh_the_ceiling_grows_only_where_a_wheel_spins_up_fast(periods, grows):
+    """At 12.6 km/h a wheel at slip 0.8 is released.  Back within 0.1 s (a road that
+    grips behind its peak) the ceiling still doubles while pressed; after a slow
+    spin-up (ice) it stays: the slip noise there hides a peak at 0.02."""
     g = guard()
     for k in range(60):
-        g.apply(meas(k, 20.0, -0.05, 1500.0), 1500.0)
-    for k in range(60, 120):
-        u = g.apply(meas(k, 20.0, -0.6, 2000.0), 2500.0)
-    k = 120
-    while g.diagnostics["guard_release"] == 1.0:
-        u = g.apply(meas(k, 20.0, -0.02, u), 2900.0)
+        g.apply(meas(k, 3.5, -0.05, 1500.0), 1500.0)
+    k, start = 60, None
+    while start is None or k < start + periods:
+        g.apply(meas(k, 3.5, -0.8, 2000.0), 2500.0)
+        if start is None and g.diagnostics["guard_release"] == 1.0:
+            start = k
         k += 1
-    for j in range(k, k + 300):                # the car is slow now (the filters follow)
-        u = g.apply(meas(j, 3.0, -0.02, u), 2900.0)
-    assert u <= 0.9 * 2000.0 * 2.0 ** (0.1 / 0.1)   # grew only while above 15 km/h
-    later = [g.apply(meas(j, 3.0, -0.02, u), 2900.0) for j in range(k + 300, k + 400)]
-    assert max(later) == pytest.approx(u)
+    u = 0.0
+    while g.diagnostics["guard_release"] == 1.0:
+        u = g.apply(meas(k, 3.5, -0.02, u), 2900.0)
+        k += 1
+    assert u == pytest.approx(0.9 * 2000.0)           # the ceiling's start
+    for j in range(k, k + 300):
+        u = g.apply(meas(j, 3.5, -0.02, u), 2900.0)
+    assert u == (2900.0 if grows else pytest.approx(0.9 * 2000.0))
+    assert g.diagnostics["guard_lessons"] == 0.0      # no release here showed the peak
 
 
 def ice_spin_up(g, k, curve=(24.9, 1.96, 0.083, -7.3), slip0=-0.35, U=20.0):
@@ -88,6 +96,7 @@ def test_a_slow_spin_up_teaches_where_the_peak_is_and_what_torque_the_tyre_carri
     assert g.diagnostics["guard_release"] == 1.0
     k, u = ice_spin_up(g, 60)
     assert 60 + 100 < k < 5000                 # a slow spin-up: over 0.1 s
+    assert g.diagnostics["guard_lessons"] == 1.0
     peak_torque = 0.083 * VEH.static_axle_loads[0] / 2 * VEH.R
     assert u <= 1.3 * peak_torque              # re-applied near what the tyre carried
     # the peak is now known to lie below slip 0.05: a slip of 0.15 is a lock
@@ -169,3 +178,27 @@ def test_dcee_with_the_guard_never_locks_on_ice():
 def test_bad_settings(kw):
     with pytest.raises(ValueError):
         LockGuard(**kw)
+
+
+class _Scripted(LockGuard):
+    """A guard whose record says a release, or a lesson, at a given step."""
+
+    def __init__(self, at, key):
+        super().__init__()
+        self.at, self.key = at, key
+
+    def apply(self, measurement, proposed):
+        u = super().apply(measurement, proposed)
+        if measurement.k >= self.at:
+            self.diagnostics[self.key] = 1.0
+        return u
+
+
+@pytest.mark.parametrize("key, widens", [("guard_releases", False), ("guard_lessons", True)])
+def test_dcee_widens_its_prior_on_a_lesson_of_the_guard_not_on_any_release(key, widens):
+    from dcee_abs.control.dcee import DCEEController
+    r = simulate(DCEEController(particles=300, wide_prior=True, guard=_Scripted(100, key)),
+                 "dry", 20.0, seed=0, t_max=0.3)
+    assert bool(r["est_diag_widened"][-1] == 1.0) is widens
+    if widens:
+        assert np.all(r["est_diag_widened"][:100] == 0.0)

@@ -118,7 +118,10 @@ class DCEEController:
         The filter's prior for when it finds itself lost (see
         :class:`~dcee_abs.estimation.RegularizedParticleFilter`; True:
         :data:`~dcee_abs.estimation.prior.WORLD_PRIOR`).  None: the filter
-        only watches.
+        only watches.  With the guard, a release in which the spinning-up wheel
+        showed where its peak is (the guard's ``guard_lessons``) widens it too;
+        a short release does not (0.9.0: on wet and snow such a release, from
+        DCEE's first overshoot, widened it and cost up to 1 %).
     model_actuator : bool
         Predict through the brake the controller is told of
         (``ControlContext.actuator``; default on, as an ECU knows its brake):
@@ -347,10 +350,10 @@ class DCEEController:
         self._P = float(P[a])
         self._u = float(u[a])
         if self.guard is not None:
-            released = self.guard.diagnostics.get("guard_releases", 0.0)
+            lessons = self.guard.diagnostics.get("guard_lessons", 0.0)
             self._u = self.guard.apply(measurement, self._u)
-            if self.guard.diagnostics["guard_releases"] > released:
-                f.request_widen()           # the believed peak was not there
+            if self.guard.diagnostics["guard_lessons"] > lessons:
+                f.request_widen()           # the wheel showed a peak the prior did not hold
         out = (self._u, self._u_rear) if self._four else self._u
         if self.faults is not None:
             out = self.faults.command(out)

@@ -15,7 +15,12 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   every ``reapply_doubling`` while the torque presses against it (within 0.9
   of it), as production ABS builds pressure again in steps rather than at
   once; it lasts until the next release or until the road grips better
-  (below), and below ``lock_speed`` it stops growing.  It starts at
+  (below).  Below ``lock_speed`` it stops growing once a release on this road
+  has been slow (``learn_time`` or more: little friction behind the peak, as on
+  ice), for there the slip noise hides a peak at a slip of 0.02 and a wheel
+  driven over it again takes a second to spin up; where every release was
+  quick it grows on (0.9.0: on snow a release at 15.0 km/h, over in 12 ms,
+  had held the torque at its ceiling to the stop, for 1 % of distance).  It starts at
   ``hold_factor`` times the torque at which the release began, or, if less, at
   ``reapply_margin`` times the torque the tyre showed it can carry while the
   wheel spun up (the largest ``mu`` of the release after its lowest, below).
@@ -53,9 +58,12 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   ``fallback_slip`` (a slip that brakes on every road of SPEC 11's world), until
   the controller asks for more again.
 
-Its record (``guard_release``, ``guard_fallback``, ``guard_releases``) joins the
-controller's diagnostics; DCEE with a ``wide_prior`` takes a release as
-evidence that its tyre lies outside the first prior and widens it.
+Its record (``guard_release``, ``guard_fallback``, ``guard_releases``,
+``guard_lessons``) joins the controller's diagnostics.  A *lesson* is a release
+that showed where the peak is (either rule above), which a release cut short
+by the slip coming back within ``slip_recover`` in a few tens of milliseconds
+does not: DCEE with a ``wide_prior`` takes a lesson as evidence that its tyre
+lies outside the first prior and widens it.
 """
 
 from __future__ import annotations
@@ -106,7 +114,8 @@ class LockGuard:
         make the guard release in dry's working range).
     learn_time : float
         A release this long [s] whose ``mu`` rose to its end teaches that the
-        peak is at or below the slip where it ended.
+        peak is at or below the slip where it ended; one this long at all
+        stops the ceiling growing below ``lock_speed`` until it is forgotten.
     lock_speed : float
         Body speed below which a release begins only past ``slip_locked`` [m/s]
         (default 15 km/h, the speed of SPEC 11's lock rule: below it a lock is
@@ -146,7 +155,7 @@ class LockGuard:
     min_speed: float = 1.0
     diagnostics: dict = field(default_factory=dict, init=False)
 
-    fields = ("guard_release", "guard_fallback", "guard_releases")
+    fields = ("guard_release", "guard_fallback", "guard_releases", "guard_lessons")
 
     def __post_init__(self):
         if not 0 < self.slip_recover < self.slip_release < 1:
@@ -168,8 +177,10 @@ class LockGuard:
         self._floor = v.R * self.floor_friction * v.static_axle_loads[0] / 2.0
         self._releasing = False
         self._ceiling = math.inf                   # the re-apply ceiling [N m]
+        self._slow = False                         # the last release spun up slowly
         self._stalled_for = 0.0
         self._releases = 0
+        self._lessons = 0                          # releases that showed the peak
         self._peak_slip = self.slip_recover       # slip below which the floor may act
         self._start_slip = self.slip_release      # slip that starts a release
         self._peak_seen_t = math.inf              # when the wheel last showed its peak
@@ -185,6 +196,7 @@ class LockGuard:
             # the road may have changed, or has (it grips better): forget
             self._peak_slip, self._start_slip = self.slip_recover, self.slip_release
             self._peak_seen_t = self._peak_mu = self._ceiling = math.inf
+            self._slow = False
         u = proposed
         fallback = False
         if sc.U > self.min_speed:
@@ -218,12 +230,14 @@ class LockGuard:
                 over_the_peak = rose and sc.mu < self.recover_fraction * self._mu_max
                 if sc.kappa > -self.slip_recover or over_the_peak:
                     self._releasing = False
+                    self._slow |= t - self._release_t >= self.learn_time
                     if over_the_peak or (t - self._release_t >= self.learn_time
                                          and self._rose_to_the_end()):
                         # the wheel has shown where the peak is (or that it is nearer)
                         self._peak_slip = min(self._peak_slip, -self._kappa_at_max)
                         self._start_slip = min(self.slip_release, 2.0 * self._peak_slip)
                         self._peak_seen_t, self._peak_mu = t, self._mu_max
+                        self._lessons += 1
                     ceiling = self.hold_factor * self._u_start
                     if math.isfinite(self._mu_max) and self.reapply_margin is not None:
                         ceiling = min(ceiling, self.reapply_margin * self._mu_max
@@ -233,9 +247,11 @@ class LockGuard:
                 else:
                     u = min(u, self.release_factor * measurement.u_prev)
             if not self._releasing:
-                # Pressed against, it grows; not below lock_speed, where the measured
-                # slip no longer shows a peak at a slip of 0.02 (noise 0.16 m/s over U).
-                if measurement.u_prev >= 0.9 * self._ceiling and sc.U > self.lock_speed:
+                # Pressed against, it grows; not below lock_speed after a slow release,
+                # where the measured slip no longer shows a peak at a slip of 0.02
+                # (noise 0.16 m/s over U) and a relapse costs a second.
+                if measurement.u_prev >= 0.9 * self._ceiling and (sc.U > self.lock_speed
+                                                                  or not self._slow):
                     self._ceiling *= 2.0 ** (dt / self.reapply_doubling)
                 u = min(u, self._ceiling)
                 self._stalled_for = self._stalled_for + dt if proposed < self._floor else 0.0
@@ -249,7 +265,8 @@ class LockGuard:
         u = min(max(u, 0.0), self._ctx.u_max)
         self.diagnostics = {"guard_release": float(self._releasing),
                             "guard_fallback": float(fallback),
-                            "guard_releases": float(self._releases)}
+                            "guard_releases": float(self._releases),
+                            "guard_lessons": float(self._lessons)}
         return u
 
     def _rose_to_the_end(self) -> bool:

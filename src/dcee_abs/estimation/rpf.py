@@ -327,8 +327,8 @@ class RegularizedParticleFilter:
         """Take the wide prior at the next measurement, as if lost (no-op without one).
 
         For a controller with its own evidence that the tyre is outside the
-        first prior: DCEE's lock guard had to release the wheel, so the peak it
-        believed in was not there.
+        first prior: DCEE's lock guard released the wheel and, as it spun up,
+        saw a peak the believed one was not.
         """
         self._widen = self.wide_prior is not None
 
