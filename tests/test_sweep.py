@@ -318,3 +318,13 @@ def test_campaign_brakes_all_runs_the_four_wheel_car(tmp_path):
     assert four["brakes"] == "all" and front["brakes"] == "front"
     assert four["stop_distance_m"] < 0.8 * front["stop_distance_m"]
     assert 0.99 < four["distance_ratio"] < 1.02            # to the four-wheel bound
+
+
+def test_a_directory_belongs_to_one_version(tmp_path, capsys):
+    import json
+    out = _sweep(tmp_path, SMALL)
+    manifest = out / "campaign.json"
+    held = json.loads(manifest.read_text())
+    manifest.write_text(json.dumps({**held, "version": "0.1.0"}))
+    assert main(["sweep", str(tmp_path / "o.toml"), "--out", str(out)]) == 2
+    assert "made by dcee-abs 0.1.0" in capsys.readouterr().err

@@ -216,8 +216,11 @@ def _build_parser() -> argparse.ArgumentParser:
                     help="the filter's prior: the paper's (default), mixed (a fifth of the "
                          "particles from SPEC 11's world) or the world box (docs/robustness.md)")
     dc.add_argument("--guard", action=argparse.BooleanOptionalAction, default=None,
-                    help="the lock guard between DCEE and the brake (default: on with "
-                         "all brakes, off with the front only)")
+                    help="the lock guard between DCEE and the brake (default: on; "
+                         "--no-guard --no-wide-prior is the paper's controller)")
+    dc.add_argument("--wide-prior", action=argparse.BooleanOptionalAction, default=None,
+                    help="take SPEC 11's world box as prior when the filter is lost or "
+                         "the guard saw a peak outside the prior (default: on)")
     return parser
 
 
@@ -424,7 +427,8 @@ def _cmd_reproduce(args) -> int:
 
 def _controller_settings(args) -> dict:
     dcee_only = {"cost": args.cost, "actions": args.actions, "M": args.M,
-                 "sigma_f": args.sigma_f, "prior": args.prior, "guard": args.guard}
+                 "sigma_f": args.sigma_f, "prior": args.prior, "guard": args.guard,
+                 "wide_prior": args.wide_prior}
     handling = {}
     if args.no_fault_handling:
         if args.controller not in ("dcee", "csp", "bisection"):

@@ -60,6 +60,11 @@ DEFAULT_RELATIVE_ROUGHENING = (0.0, 0.0, 0.0, 0.0, 0.0, 0.015, 0.0)
 DEFAULT_GAP_RESET = (0.15, 0.05)
 
 
+#: The settings that make :class:`DCEEController` the paper's controller: no lock
+#: guard and no wide prior (``dcee-abs reproduce`` runs it so).  The defaults add
+#: both since 0.9.0 (``docs/robustness.md``: off the paper's roads the paper's
+#: controller held wheels locked for seconds).
+PAPER_SETTINGS = {"guard": False, "wide_prior": False}
 #: Measured rear slip past which the four-wheel rear torque is released [-].
 REAR_RELEASE_SLIP = 0.2
 
@@ -114,14 +119,16 @@ class DCEEController:
         :class:`~dcee_abs.estimation.UniformPrior`;
         :data:`~dcee_abs.estimation.prior.MIXED_PRIOR` reaches SPEC 11's world
         from the first step, ``docs/robustness.md``).
-    wide_prior : UniformPrior, MixturePrior, True or None
+    wide_prior : UniformPrior, MixturePrior, bool or None
         The filter's prior for when it finds itself lost (see
-        :class:`~dcee_abs.estimation.RegularizedParticleFilter`; True:
-        :data:`~dcee_abs.estimation.prior.WORLD_PRIOR`).  None: the filter
-        only watches.  With the guard, a release in which the spinning-up wheel
-        showed where its peak is (the guard's ``guard_lessons``) widens it too;
-        a short release does not (0.9.0: on wet and snow such a release, from
-        DCEE's first overshoot, widened it and cost up to 1 %).
+        :class:`~dcee_abs.estimation.RegularizedParticleFilter`; True, the
+        default since 0.9.0: :data:`~dcee_abs.estimation.prior.WORLD_PRIOR`).
+        False or None: the filter only watches (the paper's controller,
+        :data:`PAPER_SETTINGS`).  With the guard, a release in which the
+        spinning-up wheel showed where its peak is (the guard's
+        ``guard_lessons``) widens it too; a short release does not (0.9.0: on
+        wet and snow such a release, from DCEE's first overshoot, widened it
+        and cost up to 1 %).
     model_actuator : bool
         Predict through the brake the controller is told of
         (``ControlContext.actuator``; default on, as an ECU knows its brake):
@@ -135,13 +142,14 @@ class DCEEController:
         measured in ``docs/reliability.md``).  With the ideal brake both are
         the paper's controller, to the bit.  Off: the command is taken as the
         torque, as in the paper, whatever the brake.
-    guard : LockGuard, True, False or None
+    guard : LockGuard, bool or None
         The safety layer between DCEE's choice and the brake
-        (:class:`~dcee_abs.control.safety.LockGuard`; True: its defaults; False:
-        none).  None (default): on with all four brakes, where it was measured
-        (``docs/four_wheel.md``: without it the front wheels locked for up to
-        0.13 s), off on the paper's front-only car until the world campaign has
-        measured it there (``docs/robustness.md``).
+        (:class:`~dcee_abs.control.safety.LockGuard`; True, the default since
+        0.9.0: its defaults; False or None: none, the paper's controller,
+        :data:`PAPER_SETTINGS`).  Measured with the wide prior on SPEC 11's
+        world (``docs/robustness.md``: no lock over 0.1 s, where the paper's
+        controller held wheels locked for seconds) and on four wheels
+        (``docs/four_wheel.md``).
     fault_handling : FaultHandler, bool
         Sensor checks and the braking fallback
         (:class:`~dcee_abs.control.fault_handling.FaultHandler`; True, the
@@ -178,9 +186,9 @@ class DCEEController:
                  relative_roughening=DEFAULT_RELATIVE_ROUGHENING, step_ratio: float = 2.0,
                  step_ratio_below: float = 1.0,
                  prior: UniformPrior | MixturePrior | str | None = None,
-                 wide_prior: UniformPrior | MixturePrior | bool | None = None,
+                 wide_prior: UniformPrior | MixturePrior | bool | None = True,
                  model_actuator: bool = True,
-                 guard: LockGuard | bool | None = None,
+                 guard: LockGuard | bool | None = True,
                  fault_handling: FaultHandler | bool = True, gate: float | None = 6.0,
                  rear_friction_share: float = 1.0) -> None:
         actions = np.asarray(actions, dtype=float)
@@ -216,14 +224,13 @@ class DCEEController:
             wide_prior = WORLD_PRIOR
         if wide_prior not in (None, False) and not isinstance(wide_prior, PRIORS):
             raise ValueError(f"wide_prior {wide_prior!r} must be a UniformPrior, a MixturePrior, "
-                             "True or None")
+                             "True, False or None")
         self.wide_prior = wide_prior or None
         self.model_actuator = bool(model_actuator)
         if guard is True:
             guard = LockGuard()
         if guard is not None and guard is not False and not isinstance(guard, LockGuard):
             raise ValueError(f"guard {guard!r} must be a LockGuard, True, False or None")
-        self._guard_option = guard             # None: on with all four brakes only
         self.guard = guard or None
         self.faults = fault_handler(fault_handling)
         if gate is not None and not gate > 0:
@@ -245,8 +252,7 @@ class DCEEController:
                 f"step_ratio={self.step_ratio:g} below {self.step_ratio_below:g} m/s"
                 + ("" if self.prior is None else f", prior {self.prior}")
                 + ("" if self.wide_prior is None else f", when lost {self.wide_prior}")
-                + (", guard with all brakes" if self._guard_option is None else
-                   ", guard off" if self.guard is None else f", guard {self.guard.slip_release:g}")
+                + (", guard off" if self.guard is None else f", guard {self.guard.slip_release:g}")
                 + (", fault handling off" if self.faults is None else "")
                 + (", no gate" if self.gate is None else f", gate {self.gate:g} sigma"))
 
@@ -286,8 +292,6 @@ class DCEEController:
         if self._four_refused(context):
             raise InputError("DCEE with all brakes needs a body-speed sensor (no "
                              "reference-speed estimate from braked wheels yet)")
-        if self._guard_option is None:          # (the default: measured on four wheels)
-            self.guard = LockGuard() if context.brakes == "all" else None
         if self.guard is not None:
             self.guard.reset(context)
         if self.faults is not None:

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import make_controller, simulate
+from ..control.dcee import PAPER_SETTINGS
 from ..paper import RESULTS
 from ..road import parse_road
 from ..io import atomic_path, save_figure
@@ -63,6 +64,11 @@ class Plan:
         return cls(1, 8.0, 0.3, (10, 20))
 
 
+def _paper(controller: str) -> dict:
+    """The settings that make ``controller`` the paper's (DCEE: no guard, no wide prior)."""
+    return dict(PAPER_SETTINGS) if controller == "dcee" else {}
+
+
 def _run(job):
     if job[0] == "faults":
         return reliability.run_one(job[1])
@@ -75,12 +81,12 @@ def _jobs(plan: Plan):
     for seed in range(plan.seeds):
         for c in CONTROLLERS:
             for s in SURFACES:
-                jobs.append(("main", c, s, plan.v0, seed, {}))
+                jobs.append(("main", c, s, plan.v0, seed, _paper(c)))
         for retro in (True, False):
             jobs.append(("switch", "dcee", f"dry->wet@{plan.t_switch!r}s", plan.v0, seed,
-                         {"retrogressive": retro}))
+                         {**PAPER_SETTINGS, "retrogressive": retro}))
     for mph in plan.sweep_mph:
-        jobs.append(("sweep", "dcee", "dry", mph * MPH, 0, {}))
+        jobs.append(("sweep", "dcee", "dry", mph * MPH, 0, dict(PAPER_SETTINGS)))
     if plan.faults:
         jobs += [("faults", j) for j in reliability.short_jobs()]
     return jobs
@@ -218,7 +224,9 @@ def reproduce(out: Path, plan: Plan, workers: int, log=print) -> list[Path]:
         numbers["faults"] = [{"job": list(j), **r} for j, r in faults.items()]
     header = (f"# dcee-abs reproduce\n\n{len(jobs)} runs, seeds 0..{plan.seeds - 1}, "
               f"main speed {plan.v0:g} m/s, {wall:.0f} s of simulation on {workers} worker(s)"
-              f"{' (quick version)' if plan.seeds == 1 and plan.v0 != 20.0 else ''}.\n")
+              f"{' (quick version)' if plan.seeds == 1 and plan.v0 != 20.0 else ''}. "
+              "DCEE is the paper's controller (no lock guard, no wide prior: "
+              "`PAPER_SETTINGS`); the fault rows are DCEE at its defaults, with both.\n")
     with atomic_path(out / "table.md") as tmp:
         tmp.write_text(tab + "\n")
     written.append(out / "table.md")

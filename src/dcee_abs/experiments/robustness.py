@@ -8,7 +8,9 @@ and the changes dry->ice, ice->dry, wet->ice, snow->dry in time and in
 distance, each over ``--seeds`` seeds.  Every controller's distance is set
 beside the oracle's on the same road and seed; the worst run counts.  With
 ``--controllers dcee`` only DCEE and the oracle run (a quicker look);
-``dcee+guard`` is DCEE with :class:`~dcee_abs.control.safety.LockGuard`.
+``dcee`` is DCEE at its defaults (since 0.9.0 with the lock guard,
+:class:`~dcee_abs.control.safety.LockGuard`, and the wide prior);
+``dcee-paper`` is the paper's controller (:data:`VARIANTS` has the others).
 Plots of DCEE's ratio against C, D and the peak slip go beside the file.
 """
 
@@ -24,6 +26,7 @@ import numpy as np
 from .. import simulate
 from ..road import ICE, WORLD, parse_road
 from ..estimation.prior import MIXED_PRIOR, WORLD_PRIOR, MixturePrior, UniformPrior
+from ..control.dcee import PAPER_SETTINGS as _OFF
 from .common import labelled_controller, run_parallel, table, write_lines
 
 #: The ice surface of the changing roads (peak friction 0.1).
@@ -44,15 +47,18 @@ def roads(n_world: int, n_ice: int) -> list[tuple[str, str, float]]:
     return out
 
 
-#: Controllers of the study by label: a registered name and its settings.
-VARIANTS = {"dcee+guard": ("dcee", {"guard": True}),
-            "dcee+wide": ("dcee", {"wide_prior": True}),
+#: Controllers of the study by label: a registered name and its settings.  Each
+#: variant names its guard and wide prior, so that a label means what it meant before
+#: 0.9.0 made both DCEE's defaults (``dcee`` is now ``dcee+wide+guard``).
+VARIANTS = {"dcee-paper": ("dcee", dict(_OFF)),
+            "dcee+guard": ("dcee", {**_OFF, "guard": True}),
+            "dcee+wide": ("dcee", {**_OFF, "wide_prior": True}),
             "dcee+wide+guard": ("dcee", {"wide_prior": True, "guard": True}),
-            "dcee@world": ("dcee", {"prior": WORLD_PRIOR}),
-            "dcee+mix+guard": ("dcee", {"prior": MIXED_PRIOR, "guard": True}),
-            "dcee+mix0.1+guard": ("dcee", {"prior": MixturePrior((UniformPrior(), WORLD_PRIOR),
-                                                                 (0.9, 0.1)), "guard": True})}
-
+            "dcee@world": ("dcee", {**_OFF, "prior": WORLD_PRIOR}),
+            "dcee+mix+guard": ("dcee", {**_OFF, "prior": MIXED_PRIOR, "guard": True}),
+            "dcee+mix0.1+guard": ("dcee", {**_OFF, "guard": True,
+                                           "prior": MixturePrior((UniformPrior(), WORLD_PRIOR),
+                                                                 (0.9, 0.1))})}
 
 
 def _controller(label: str):

@@ -409,21 +409,28 @@ def run_campaign(campaign: Campaign, out, workers: int = 1, scheduler: str | Non
 
 
 def _claim(out: Path, campaign: Campaign) -> None:
-    """A results directory belongs to one campaign: ``campaign.json`` names its cells'
-    digest; another campaign into the same directory is refused."""
+    """A results directory belongs to one campaign and one version of dcee-abs:
+    ``campaign.json`` names its cells' digest and the version that ran them; another
+    campaign, or a resume by another version (whose defaults may differ), is refused."""
+    from .. import __version__
     digest = hashlib.sha256("\n".join(c.key for c in campaign.cells).encode()).hexdigest()
     manifest = out / "campaign.json"
     if manifest.exists():
         try:
-            held = json.loads(manifest.read_text()).get("digest")
+            held = json.loads(manifest.read_text())
+            held_digest, held_version = held.get("digest"), held.get("version", "before 0.9.0")
         except (OSError, ValueError, AttributeError):
-            held = None
-        if held != digest:
+            held_digest = held_version = None
+        if held_digest != digest:
             raise InputError(f"{str(out)!r} holds the results of another campaign "
                              f"({manifest}): give this one its own --out")
+        if held_version != __version__:
+            raise InputError(f"{str(out)!r} holds runs made by dcee-abs {held_version}, and "
+                             f"this is {__version__}: give this campaign its own --out")
         return
     with atomic_path(manifest) as tmp:
-        tmp.write_text(json.dumps({"digest": digest, "cells": len(campaign.cells)}) + "\n")
+        tmp.write_text(json.dumps({"digest": digest, "cells": len(campaign.cells),
+                                   "version": __version__}) + "\n")
 
 
 def _run_local(todo, out, workers, progress):
