@@ -46,3 +46,10 @@ def test_without_a_wide_prior_the_monitor_only_watches():
                  seed=1, t_max=1.0)
     assert np.all(a["est_diag_widened"] == 0.0)
     assert np.all(a["est_D"] >= 0.2 - 1e-12)
+
+
+@pytest.mark.parametrize("brakes, widens", [("front", True), ("all", False)])
+def test_by_default_the_wide_prior_is_on_with_the_front_brakes_only(brakes, widens):
+    r = simulate(DCEEController(particles=300), "12,1.5,0.1,0.5", 8.0, seed=1, t_max=1.0,
+                 brakes=brakes)
+    assert bool(r["est_diag_widened"][-1] == 1.0) is widens

@@ -121,10 +121,13 @@ class DCEEController:
         from the first step, ``docs/robustness.md``).
     wide_prior : UniformPrior, MixturePrior, bool or None
         The filter's prior for when it finds itself lost (see
-        :class:`~dcee_abs.estimation.RegularizedParticleFilter`; True, the
-        default since 0.9.0: :data:`~dcee_abs.estimation.prior.WORLD_PRIOR`).
-        False or None: the filter only watches (the paper's controller,
-        :data:`PAPER_SETTINGS`).  With the guard, a release in which the
+        :class:`~dcee_abs.estimation.RegularizedParticleFilter`; True:
+        :data:`~dcee_abs.estimation.prior.WORLD_PRIOR`).  False: the filter
+        only watches (the paper's controller, :data:`PAPER_SETTINGS`).  None
+        (the default since 0.9.0): ``WORLD_PRIOR`` with the front brakes only,
+        off with all four, where the filter declared itself lost on dry in
+        every seed and the widened filter cost up to 1.80 of the four-wheel
+        bound (by hand, 0.9.0; ``docs/four_wheel.md``).  With the guard, a release in which the
         spinning-up wheel showed where its peak is (the guard's
         ``guard_lessons``) widens it too; a short release does not (0.9.0: on
         wet and snow such a release, from DCEE's first overshoot, widened it
@@ -186,7 +189,7 @@ class DCEEController:
                  relative_roughening=DEFAULT_RELATIVE_ROUGHENING, step_ratio: float = 2.0,
                  step_ratio_below: float = 1.0,
                  prior: UniformPrior | MixturePrior | str | None = None,
-                 wide_prior: UniformPrior | MixturePrior | bool | None = True,
+                 wide_prior: UniformPrior | MixturePrior | bool | None = None,
                  model_actuator: bool = True,
                  guard: LockGuard | bool | None = True,
                  fault_handling: FaultHandler | bool = True, gate: float | None = 6.0,
@@ -222,6 +225,7 @@ class DCEEController:
         self.prior = prior
         if wide_prior is True:
             wide_prior = WORLD_PRIOR
+        self._wide_default = wide_prior is None      # on with the front brakes only
         if wide_prior not in (None, False) and not isinstance(wide_prior, PRIORS):
             raise ValueError(f"wide_prior {wide_prior!r} must be a UniformPrior, a MixturePrior, "
                              "True, False or None")
@@ -251,7 +255,9 @@ class DCEEController:
                 f"{self.trigger if self.retrogressive else 'off'}, gap_reset={self.gap_reset}, "
                 f"step_ratio={self.step_ratio:g} below {self.step_ratio_below:g} m/s"
                 + ("" if self.prior is None else f", prior {self.prior}")
-                + ("" if self.wide_prior is None else f", when lost {self.wide_prior}")
+                + (", when lost the world box (front brakes only)" if self._wide_default else
+                   ", no wide prior" if self.wide_prior is None else
+                   f", when lost {self.wide_prior}")
                 + (", guard off" if self.guard is None else f", guard {self.guard.slip_release:g}")
                 + (", fault handling off" if self.faults is None else "")
                 + (", no gate" if self.gate is None else f", gate {self.gate:g} sigma"))
@@ -285,7 +291,8 @@ class DCEEController:
             model=DoubleCornerModel(context.vehicle, dt=context.dt, step_ratio=self.step_ratio,
                                     step_ratio_below=self.step_ratio_below),
             trigger=self.trigger if self.retrogressive else None, prior=self.prior,
-            wide_prior=self.wide_prior, gate=self.gate,
+            wide_prior=(WORLD_PRIOR if context.brakes != "all" else None)
+            if self._wide_default else self.wide_prior, gate=self.gate,
             regulariser=GaussianKernelRegulariser(floor=self.roughening,
                                                   relative_floor=self.relative_roughening)
             if self.roughening or self.relative_roughening else None)
