@@ -127,11 +127,11 @@ class DCEEController:
         (the default since 0.9.0): ``WORLD_PRIOR`` with the front brakes only,
         off with all four, where the filter declared itself lost on dry in
         every seed and the widened filter cost up to 1.80 of the four-wheel
-        bound (by hand, 0.9.0; ``docs/four_wheel.md``).  With the guard, a release in which the
-        spinning-up wheel showed where its peak is (the guard's
-        ``guard_lessons``) widens it too; a short release does not (0.9.0: on
-        wet and snow such a release, from DCEE's first overshoot, widened it
-        and cost up to 1 %).
+        bound (by hand, 0.9.0; ``docs/four_wheel.md``).  With the guard, a
+        release in which the spinning-up wheel showed where its peak is (the
+        guard's ``guard_lessons``) widens it too; a short release does not
+        (0.9.0: on wet and snow such a release, from DCEE's first overshoot,
+        widened it and cost up to 1 %).
     model_actuator : bool
         Predict through the brake the controller is told of
         (``ControlContext.actuator``; default on, as an ECU knows its brake):

@@ -177,7 +177,7 @@ class LockGuard:
         self._floor = v.R * self.floor_friction * v.static_axle_loads[0] / 2.0
         self._releasing = False
         self._ceiling = math.inf                   # the re-apply ceiling [N m]
-        self._slow = False                         # the last release spun up slowly
+        self._slow = False                         # a release on this road spun up slowly
         self._stalled_for = 0.0
         self._releases = 0
         self._lessons = 0                          # releases that showed the peak
