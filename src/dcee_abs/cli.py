@@ -220,7 +220,8 @@ def _build_parser() -> argparse.ArgumentParser:
                          "--no-guard --no-wide-prior is the paper's controller)")
     dc.add_argument("--wide-prior", action=argparse.BooleanOptionalAction, default=None,
                     help="take SPEC 11's world box as prior when the filter is lost or "
-                         "the guard saw a peak outside the prior (default: on)")
+                         "the guard saw a peak outside the prior (default: on with the "
+                         "front brakes only)")
     return parser
 
 

@@ -328,7 +328,7 @@ class RegularizedParticleFilter:
 
         For a controller with its own evidence that the tyre is outside the
         first prior: DCEE's lock guard released the wheel and, as it spun up,
-        saw a peak the believed one was not.
+        saw the tyre's peak where the filter did not believe it to be.
         """
         self._widen = self.wide_prior is not None
 
