@@ -6,6 +6,8 @@ import pytest
 from dcee_abs import make_controller, simulate
 from dcee_abs.control.base import ControlContext, Measurement
 from dcee_abs.control.safety import LockGuard
+from dcee_abs.control.signals import SpeedConditioner
+from dcee_abs.vehicle.actuator import HydraulicBrake
 from dcee_abs.vehicle import VehicleParams
 
 VEH = VehicleParams()
@@ -20,6 +22,27 @@ def guard():
 def meas(k, U, slip, u_prev):
     omega = U * (1 + slip) / VEH.R
     return Measurement(k, k * 1e-3, np.array([U, omega, U / VEH.R]), u_prev)
+
+
+@pytest.mark.parametrize("told", [True, False])
+def test_told_of_a_hydraulic_brake_the_guard_reads_the_torque_the_wheel_got(told):
+    """The friction the wheel shows (eq. 6) is that of the brake's torque, not of the
+    command: against a conditioner fed by an independent hydraulic brake (told), or by
+    the command (not told); and a release begins at the torque the brake reached."""
+    g = LockGuard(model_actuator=told)
+    g.reset(ControlContext(VEH, 1e-3, 3000.0, np.random.default_rng(0), actuator="hydraulic"))
+    sc, brake = SpeedConditioner(VEH, 1e-3), HydraulicBrake()
+    brake.reset(1e-3, 3000.0)
+    commands = [0.0] + [2000.0] * 100 + [0.0] * 3
+    for k, u_prev in enumerate(commands):
+        m = meas(k, 20.0, -0.05 if k < len(commands) - 1 else -0.6, u_prev)
+        sc.update(m.y, (brake.apply(u_prev) if k > 0 else 0.0) if told else u_prev)
+        g.apply(m, 0.0)
+        assert g._sc.mu == pytest.approx(sc.mu, rel=1e-12, abs=1e-15)
+    assert g.diagnostics["guard_release"] == 1.0      # the slip ran away at the end
+    # 3 ms after the command fell to 0 the brake still holds most of its torque
+    assert g._u_start == (pytest.approx(brake.torque) if told else 0.0)
+    assert not told or brake.torque > 1500.0
 
 
 def test_a_wheel_going_to_lock_is_released_and_then_reapplied_in_steps():

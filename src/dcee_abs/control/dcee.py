@@ -148,8 +148,8 @@ class DCEEController:
     guard : LockGuard, bool or None
         The safety layer between DCEE's choice and the brake
         (:class:`~dcee_abs.control.safety.LockGuard`; True, the default since
-        0.9.0: its defaults; False or None: none, the paper's controller,
-        :data:`PAPER_SETTINGS`).  Measured with the wide prior on SPEC 11's
+        0.9.0: its defaults, told of the brake when DCEE is, ``model_actuator``;
+        False or None: none, the paper's controller, :data:`PAPER_SETTINGS`).  Measured with the wide prior on SPEC 11's
         world (``docs/robustness.md``: no lock over 0.1 s, where the paper's
         controller held wheels locked for seconds) and on four wheels
         (``docs/four_wheel.md``).
@@ -231,8 +231,8 @@ class DCEEController:
                              "True, False or None")
         self.wide_prior = wide_prior or None
         self.model_actuator = bool(model_actuator)
-        if guard is True:
-            guard = LockGuard()
+        if guard is True:                 # (told of the brake as DCEE is)
+            guard = LockGuard(model_actuator=self.model_actuator)
         if guard is not None and guard is not False and not isinstance(guard, LockGuard):
             raise ValueError(f"guard {guard!r} must be a LockGuard, True, False or None")
         self.guard = guard or None

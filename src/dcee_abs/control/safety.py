@@ -58,6 +58,14 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   ``fallback_slip`` (a slip that brakes on every road of SPEC 11's world), until
   the controller asks for more again.
 
+**The brake.**  Told of a lagging brake (``ControlContext.actuator``, the hydraulic
+preset of SPEC 12), the guard follows it as DCEE does: the friction the wheel shows
+is that of the torque the wheel got, and a release's ceiling starts from the
+torque the brake had reached, not from the command, which a release drops within
+a few periods while the brake takes tens of milliseconds to follow (before 0.9.1
+the friction was read with the command, so a release under-read it and its
+ceiling started far below the tyre's torque: ``docs/reliability.md``).
+
 Its record (``guard_release``, ``guard_fallback``, ``guard_releases``,
 ``guard_lessons``) joins the controller's diagnostics.  A *lesson* is a release
 that showed where the peak is (either rule above), which a release cut short
@@ -71,6 +79,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from ..vehicle.actuator import parse_actuator
 from .base import ControlContext, Measurement
 from .signals import SpeedConditioner
 from .slip_law import slip_tracking_torque
@@ -133,6 +142,12 @@ class LockGuard:
         noise of a slow wheel is not taken for a lock.
     min_speed : float
         Body speed below which the floor and the fallback step aside too [m/s].
+    model_actuator : bool
+        Whether the guard follows the brake it is told of
+        (``ControlContext.actuator``; default on, as an ECU knows its brake):
+        the friction the wheel shows and the torque a release began at are then
+        those of the torque the brake reached, not of the command.  Off, it takes
+        the command for the torque (exact with the paper's ideal brake).
     """
 
     slip_release: float = 0.3
@@ -153,6 +168,7 @@ class LockGuard:
     slip_locked: float = 0.5
     slip_noise_speed: float = 0.8
     min_speed: float = 1.0
+    model_actuator: bool = True
     diagnostics: dict = field(default_factory=dict, init=False)
 
     fields = ("guard_release", "guard_fallback", "guard_releases", "guard_lessons")
@@ -174,6 +190,8 @@ class LockGuard:
         v = context.vehicle
         self._ctx = context
         self._sc = SpeedConditioner(v, context.dt)
+        self._brake = parse_actuator(context.actuator if self.model_actuator else "ideal")
+        self._brake.reset(context.dt, context.u_max)
         self._floor = v.R * self.floor_friction * v.static_axle_loads[0] / 2.0
         self._releasing = False
         self._ceiling = math.inf                   # the re-apply ceiling [N m]
@@ -190,7 +208,10 @@ class LockGuard:
     def apply(self, measurement: Measurement, proposed: float) -> float:
         """The torque to apply [N m] given the controller's ``proposed`` one."""
         sc, t, dt = self._sc, measurement.t, self._ctx.dt
-        sc.update(measurement.y, measurement.u_prev)
+        # the torque the wheel got over the last period, and the brake's state now
+        applied = self._brake.apply(measurement.u_prev) if measurement.k > 0 else 0.0
+        reached = self._brake.torque
+        sc.update(measurement.y, applied)
         if not self._releasing and (t - self._peak_seen_t > self.peak_memory
                                     or sc.mu > 2.0 * self._peak_mu + 0.1):
             # the road may have changed, or has (it grips better): forget
@@ -207,7 +228,7 @@ class LockGuard:
                     and sc.kappa < -max(start, self.slip_noise_speed / sc.U)):
                 self._releasing = True
                 self._releases += 1
-                self._u_start = measurement.u_prev
+                self._u_start = reached
                 self._release_t = t
                 self._mu_start = self._mu_max = math.inf
                 self._mu_trace = []
