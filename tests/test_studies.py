@@ -22,6 +22,20 @@ def test_the_fault_matrix_writes_one_row_per_case(tmp_path, monkeypatch):
     assert rows[6][8].startswith("1/1, worst 0.0")               # the bias: at the start vote
 
 
+def test_the_robustness_study_lists_every_run_that_does_not_stop():
+    from dcee_abs.experiments.robustness import unstopped_lines
+    rs = [("world", "20,1.9,0.08,-7", 20.0), ("paper", "dry", 20.0)]
+    run = {"stopped": True, "longest": 0.0, "released": 0.0}
+    got = {(c, road, seed): dict(run) for c in ("oracle", "dcee", "csp") for road in rs
+           for seed in range(2)}
+    assert unstopped_lines(got, ["oracle", "dcee", "csp"], rs, 2) == []
+    got[("dcee", rs[0], 1)] = {"stopped": False, "longest": 0.02, "released": 0.61}
+    got[("csp", rs[1], 0)] = {"stopped": False, "longest": 0.0, "released": 0.0}
+    text = "\n".join(unstopped_lines(got, ["oracle", "dcee", "csp"], rs, 2))
+    assert "| dcee | 20,1.9,0.08,-7 | 20 | 1 | 0.020 | 0.61 |" in text
+    assert "| csp | dry | 20 | 0 |" in text and text.count("\n| ") == 3   # the header and the 2 runs
+
+
 def test_the_robustness_study_tables_the_groups_and_the_papers_roads(tmp_path, monkeypatch):
     from dcee_abs.experiments import robustness
     monkeypatch.setattr(robustness, "roads", lambda n_world, n_ice: [

@@ -135,12 +135,15 @@ def main(argv=None) -> int:
               table(["road", *args.controllers],
                     [[road[1], *(_bound_cell([got[(c, road, seed)] for seed in range(args.seeds)])
                                  for c in args.controllers)] for road in paper]), ""]
-    worst = sorted(((got[(args.controllers[-1], road, seed)], road, seed) for road in rs
-                    for seed in range(args.seeds) if args.controllers[-1].startswith("dcee")),
+    # the DCEE label studied in depth: the last one named (CSP or Bisection may follow it)
+    studied = next((c for c in reversed(args.controllers) if c.startswith("dcee")), None)
+    worst = sorted(((got[(studied, road, seed)], road, seed) for road in rs
+                    for seed in range(args.seeds)) if studied else (),
                    key=lambda x: -(x[0]["longest"] * 10 + (x[0]["distance"] or 1e9)
                                    / max(got[("oracle", x[1], x[2])]["distance"] or 1, 1e-9)))
+    lines += unstopped_lines(got, names, rs, args.seeds)
     if worst:
-        lines += [f"{args.controllers[-1]}'s ten worst runs (longest lock first, then distance "
+        lines += [f"{studied}'s ten worst runs (longest lock first, then distance "
                   "over the oracle):", "",
                   table(["road", "v0 m/s", "seed", "over oracle", "longest lock s",
                          "torque 0, share of steps"],
@@ -151,8 +154,23 @@ def main(argv=None) -> int:
                          for res, road, seed in worst[:10]]), ""]
     write_lines(args.out, lines)
     if worst:
-        _plots(args.out, rs, got, args.seeds, args.controllers[-1])
+        _plots(args.out, rs, got, args.seeds, studied)
     return 0
+
+
+def unstopped_lines(got, names, rs, seeds) -> list[str]:
+    """The report's lines that list every run, of every controller, that did not stop
+    (none when all stopped): a run that does not stop is never hidden in a summary."""
+    unstopped = [(c, road, seed) for c in names for road in rs for seed in range(seeds)
+                 if not got[(c, road, seed)]["stopped"]]
+    if not unstopped:
+        return []
+    return ["Runs that did not stop within the run's time:", "",
+            table(["controller", "road", "v0 m/s", "seed", "longest lock s",
+                   "torque 0, share of steps"],
+                  [[c, road[1], f"{road[2]:g}", seed, f"{got[(c, road, seed)]['longest']:.3f}",
+                    f"{got[(c, road, seed)]['released']:.2f}"] for c, road, seed in unstopped]),
+            ""]
 
 
 def _plots(out, rs, got, seeds, name):
