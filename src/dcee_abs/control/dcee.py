@@ -149,8 +149,9 @@ class DCEEController:
         The safety layer between DCEE's choice and the brake
         (:class:`~dcee_abs.control.safety.LockGuard`; True, the default since
         0.9.0: its defaults, told of the brake when DCEE is, ``model_actuator``;
-        False or None: none, the paper's controller, :data:`PAPER_SETTINGS`).  Measured with the wide prior on SPEC 11's
-        world (``docs/robustness.md``: no lock over 0.1 s, where the paper's
+        False or None: none, the paper's controller, :data:`PAPER_SETTINGS`).
+        Measured with the wide prior on SPEC 11's world
+        (``docs/robustness.md``: no lock over 0.1 s, where the paper's
         controller held wheels locked for seconds) and on four wheels
         (``docs/four_wheel.md``).
     fault_handling : FaultHandler, bool
