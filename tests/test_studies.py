@@ -1,5 +1,11 @@
 """The study scripts run end to end on a small case and write what they claim."""
 
+import os
+import signal
+import subprocess
+import sys
+import time
+
 from dcee_abs.experiments import reliability
 
 
@@ -49,3 +55,22 @@ def test_the_robustness_study_tables_the_groups_and_the_papers_roads(tmp_path, m
     assert groups == ["change", "paper", "all"]                # no empty world or ice rows
     paper = [line for line in text.splitlines() if line.startswith("| dry |")]
     assert len(paper) == 1 and " / " in paper[0] and "lock 0.000 s" in paper[0]
+
+
+def test_ctrl_c_in_a_study_stops_every_worker_with_one_message(tmp_path):
+    """Ctrl-C reaches the whole process group: the workers leave it to the main
+    process, which stops them at once (not after the queued runs) and is the only
+    one to report it."""
+    script = ("import time\nfrom dcee_abs.experiments.common import run_parallel\n"
+              "print('started', flush=True)\nrun_parallel(time.sleep, [30.0] * 4, 2)\n")
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    assert proc.stdout.readline().strip() == "started"
+    time.sleep(2.0)                                  # the two workers are sleeping now
+    t0 = time.time()
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert time.time() - t0 < 10.0                   # not after the four 30 s runs
+    assert proc.returncode != 0 and err.count("Traceback") == 1, err
+    assert "KeyboardInterrupt" in err

@@ -102,9 +102,12 @@ def test_interrupted_sweep_loses_only_runs_in_flight(tmp_path):
                              "--out", str(out), "--workers", "1"],
                             stderr=subprocess.PIPE, text=True, start_new_session=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    deadline = time.time() + 120
-    while time.time() < deadline and len(list((out / "runs").glob("*.json"))) < 3:
+    # (a first run on a fresh clone compiles the kernels first: wait long enough)
+    deadline = time.time() + 300
+    while (time.time() < deadline and proc.poll() is None
+           and len(list((out / "runs").glob("*.json"))) < 3):
         time.sleep(0.05)
+    assert proc.poll() is None, f"the sweep ended before it was interrupted: {proc.stderr.read()}"
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "Traceback" not in err and "run the same command" in err

@@ -4,16 +4,45 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+
+
+def _ignore_interrupt() -> None:
+    """A worker's start: Ctrl-C reaches the whole process group, and the main
+    process alone answers it (:func:`interruptible_pool` stops the workers); a
+    worker that took it too would print its own traceback."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class interruptible_pool:
+    """A process pool whose workers leave Ctrl-C to the main process: on any
+    exception in the ``with`` block (Ctrl-C included) the runs in flight are
+    dropped at once, not waited for, and the workers are stopped."""
+
+    def __init__(self, workers: int):
+        self.pool = ProcessPoolExecutor(workers, initializer=_ignore_interrupt)
+
+    def __enter__(self) -> ProcessPoolExecutor:
+        return self.pool
+
+    def __exit__(self, kind, exc, tb) -> None:
+        if kind is None:
+            self.pool.shutdown(wait=True)
+            return
+        workers = list((getattr(self.pool, "_processes", None) or {}).values())
+        self.pool.shutdown(wait=False, cancel_futures=True)
+        for proc in workers:
+            proc.terminate()
 
 
 def run_parallel(fn, jobs, workers):
     """``[(job, fn(job)) ...]`` in job order, with a progress line on stderr."""
     t0 = time.time()
     results = []
-    with ProcessPoolExecutor(workers) as pool:
+    with interruptible_pool(workers) as pool:
         for i, res in enumerate(pool.map(fn, jobs), 1):
             results.append((jobs[i - 1], res))
             done = time.time() - t0

@@ -52,7 +52,7 @@ import re
 import sys
 import time
 import tomllib
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -62,6 +62,7 @@ from ..control import CONTROLLERS, make_controller
 from ..errors import InputError
 from ..io import atomic_path
 from ..road import parse_road
+from .common import interruptible_pool
 
 KEYS = {"controllers", "surfaces", "speeds", "seeds", "t_max", "timeseries", "settings",
         "actuators", "wheel_sensors", "body_speed", "faults", "brakes"}
@@ -434,22 +435,14 @@ def _claim(out: Path, campaign: Campaign) -> None:
 
 
 def _run_local(todo, out, workers, progress):
-    with ProcessPoolExecutor(workers) as pool:
+    # Ctrl-C (or a failure): the runs in flight are dropped at once, not waited for
+    with interruptible_pool(workers) as pool:
         pending = {pool.submit(run_cell, c): c for c in todo}
-        try:
-            while pending:
-                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for f in finished:
-                    _save(out, pending.pop(f), f.result())
-                    progress.tick()
-        except BaseException:
-            # Ctrl-C (or a failure): the runs in flight are dropped at once, not waited
-            # for; the workers are stopped so that leaving the pool does not hang.
-            workers = list((getattr(pool, "_processes", None) or {}).values())
-            pool.shutdown(wait=False, cancel_futures=True)
-            for proc in workers:
-                proc.terminate()
-            raise
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for f in finished:
+                _save(out, pending.pop(f), f.result())
+                progress.tick()
 
 
 def _run_dask(todo, out, address, progress):
