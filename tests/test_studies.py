@@ -44,8 +44,8 @@ def test_the_robustness_study_lists_every_run_that_does_not_stop():
 
 def test_the_robustness_study_tables_the_groups_and_the_papers_roads(tmp_path, monkeypatch):
     from dcee_abs.experiments import robustness
-    monkeypatch.setattr(robustness, "roads", lambda n_world, n_ice: [
-        ("change", "dry->wet@0.5s", 8.0), ("paper", "dry", 8.0), ("paper", "wet", 8.0)])
+    rs = [("change", "dry->wet@0.5s", 8.0), ("paper", "dry", 8.0), ("paper", "wet", 8.0)]
+    monkeypatch.setattr(robustness, "_all_roads", lambda n_world, n_ice: rs)
     out = tmp_path / "rb.md"
     assert robustness.main(["--out", str(out), "--world", "0", "--ice", "0", "--seeds", "2",
                             "--controllers", "csp", "--workers", "1"]) == 0
@@ -55,6 +55,22 @@ def test_the_robustness_study_tables_the_groups_and_the_papers_roads(tmp_path, m
     assert groups == ["change", "paper", "all"]                # no empty world or ice rows
     paper = [line for line in text.splitlines() if line.startswith("| dry |")]
     assert len(paper) == 1 and " / " in paper[0] and "lock 0.000 s" in paper[0]
+    runs = (tmp_path / "rb.runs.csv").read_text().splitlines()     # every run, one row each
+    assert runs[0].startswith("controller,group,road,v0,seed,stopped,distance_m,over_oracle")
+    assert len(runs) == 1 + 3 * 2 * 2
+    dry = [r.split(",") for r in runs if r.startswith('csp,paper,"dry",8,1,true,')]
+    assert len(dry) == 1 and dry[0][-5:-1] == ["5", "1.4601", "1.3", "-10.3522"]
+    assert 1.0 < float(dry[0][7]) < 1.5                       # over the oracle's distance
+    change = [r for r in runs if r.startswith('oracle,change,')]
+    assert len(change) == 2 and all(r.endswith(",,,,,") and ",1.00000," in r for r in change)
+    # one group only: its roads alone, and the command says so
+    assert robustness.main(["--out", str(out), "--world", "0", "--ice", "0", "--seeds", "1",
+                            "--controllers", "csp", "--workers", "1", "--groups", "change"]) == 0
+    text = out.read_text()
+    assert "--controllers csp --groups change`" in text
+    assert [line.split(" | ")[1] for line in text.splitlines()
+            if line.startswith("| csp |")] == ["change", "all"]
+    assert "The paper's roads" not in text
 
 
 def test_ctrl_c_in_a_study_stops_every_worker_with_one_message(tmp_path):
