@@ -93,6 +93,26 @@ def test_persistent_force_gap_requests_a_reset(retrogressive):
     assert not d.filter._reset_requested
 
 
+def test_a_force_gap_resets_once_until_it_closes():
+    """A reset that did not close the gap is not asked for again every 0.1 s (where
+    the filter cannot learn the curve again, each would draw the whole prior anew);
+    once the gap has closed, the next one asks again."""
+    c = _ready()
+    asked = []
+    for k in range(1000):                            # a gap that lasts a second
+        c._watch_gap(0.2 + k * 1e-3, F_bar=4000.0, F_star_bar=6000.0)
+        if c.filter._reset_requested:
+            asked.append(k)
+            c.filter._reset_requested = False        # (the filter's next step takes it)
+    assert len(asked) == 1 and 48 <= asked[0] <= 51
+    c._watch_gap(1.2, F_bar=5990.0, F_star_bar=6000.0)     # it closes for one period
+    for k in range(1, 200):                          # and opens again
+        c._watch_gap(1.2 + k * 1e-3, F_bar=4000.0, F_star_bar=6000.0)
+        if c.filter._reset_requested:
+            break
+    assert c.filter._reset_requested and 48 <= k <= 51
+
+
 def _reference_terms(F, F_star, sigma_f):
     """Eqs. (25)-(27) written plainly with numpy: the compiled kernel's oracle."""
     d = (F[:, None, :] - F[:, :, None]) / sigma_f           # [a, j, m]

@@ -92,6 +92,10 @@ def test_below_15_kmh_the_ceiling_grows_only_where_a_wheel_spins_up_fast(periods
         u = g.apply(meas(j, 3.5, -0.02, u), 2900.0)
     assert u == (2900.0 if grows else pytest.approx(0.9 * 2000.0))
     assert g.diagnostics["guard_lessons"] == 0.0      # no release here showed the peak
+    k += 300
+    for j in range(k, k + 1000):                      # a second after the slow release
+        u = g.apply(meas(j, 3.5, -0.02, u), 2900.0)
+    assert u == 2900.0                                # it is forgotten, as a lesson is
 
 
 def ice_spin_up(g, k, curve=(24.9, 1.96, 0.083, -7.3), slip0=-0.35, U=20.0):

@@ -103,7 +103,11 @@ class DCEEController:
         a fraction of a percent), and retrogressive resampling is requested.  It
         catches a road change that leaves the wheel speeds unsurprised (the
         controller backs the torque off at once), which the innovation test
-        misses.  Not before 0.1 s, nor within 0.1 s of a reset; off with
+        misses.  Not before 0.1 s, nor within 0.1 s of a reset; once per gap:
+        the gap must close before it fires again (a reset that did not close it
+        is not repeated; 0.9.2: on the sharp icy curve below 4 m/s, where the
+        filter cannot learn the curve again, it fired every 0.1 s for 20 s, each
+        time drawing the parameters from the whole prior); off with
         retrogressive resampling.  None: off.
     step_ratio : float
         The filter model's longest sub-step in units of the wheel time constant
@@ -319,6 +323,7 @@ class DCEEController:
         self._P: float | None = None
         self._gap_time = 0.0
         self._last_reset_t = 0.0
+        self._gap_armed = True
 
     def step(self, measurement: Measurement) -> float:
         f = self.filter
@@ -420,10 +425,12 @@ class DCEEController:
             self._gap_time += self._ctx.dt
         else:
             self._gap_time = 0.0
-        if self._gap_time >= T and t >= 0.1 and t - self._last_reset_t >= 0.1:
+            self._gap_armed = True          # the gap closed: the next one may fire
+        if self._gap_armed and self._gap_time >= T and t >= 0.1 and t - self._last_reset_t >= 0.1:
             self.filter.request_reset()
             self._gap_time = 0.0
             self._last_reset_t = t
+            self._gap_armed = False
 
     def evaluate(self, sub: np.ndarray, u: np.ndarray, u_rear: float = 0.0):
         """``F_bar``, ``F*_bar`` [N] and ``P`` [N^2] of each candidate torque.

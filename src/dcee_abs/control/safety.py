@@ -20,7 +20,11 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   ice), for there the slip noise hides a peak at a slip of 0.02 and a wheel
   driven over it again takes a second to spin up; where every release was
   quick it grows on (0.9.0: on snow a release at 15.0 km/h, over in 12 ms,
-  had held the torque at its ceiling to the stop, for 1 % of distance).  It starts at
+  had held the torque at its ceiling to the stop, for 1 % of distance).  That
+  slow release is forgotten ``peak_memory`` after it ended, as what a lesson
+  teaches is (0.9.2: before, a slow release that was no lesson was never
+  forgotten, and on the sharp icy curve from 10 m/s it held the torque at the
+  floor, half what the tyre carried, for the last 16 s of the stop).  It starts at
   ``hold_factor`` times the torque at which the release began, or, if less, at
   ``reapply_margin`` times the torque the tyre showed it can carry while the
   wheel spun up (the largest ``mu`` of the release after its lowest, below).
@@ -119,8 +123,9 @@ class LockGuard:
         ``recover_fraction`` of its largest value in the release [-].
     peak_memory : float
         How long the peak the wheel showed is remembered after the release
-        that showed it [s]: the road may change (a peak learnt on ice would
-        make the guard release in dry's working range).
+        that showed it [s], and a slow release (``learn_time``) after it ended:
+        the road may change (a peak learnt on ice would make the guard release
+        in dry's working range).
     learn_time : float
         A release this long [s] whose ``mu`` rose to its end teaches that the
         peak is at or below the slip where it ended; one this long at all
@@ -196,6 +201,7 @@ class LockGuard:
         self._releasing = False
         self._ceiling = math.inf                   # the re-apply ceiling [N m]
         self._slow = False                         # a release on this road spun up slowly
+        self._slow_t = -math.inf                  # when it ended
         self._stalled_for = 0.0
         self._releases = 0
         self._lessons = 0                          # releases that showed the peak
@@ -218,6 +224,8 @@ class LockGuard:
             self._peak_slip, self._start_slip = self.slip_recover, self.slip_release
             self._peak_seen_t = self._peak_mu = self._ceiling = math.inf
             self._slow = False
+        if self._slow and not self._releasing and t - self._slow_t > self.peak_memory:
+            self._slow = False             # a slow release is forgotten as a lesson is
         u = proposed
         fallback = False
         if sc.U > self.min_speed:
@@ -251,7 +259,8 @@ class LockGuard:
                 over_the_peak = rose and sc.mu < self.recover_fraction * self._mu_max
                 if sc.kappa > -self.slip_recover or over_the_peak:
                     self._releasing = False
-                    self._slow |= t - self._release_t >= self.learn_time
+                    if t - self._release_t >= self.learn_time:
+                        self._slow, self._slow_t = True, t
                     if over_the_peak or (t - self._release_t >= self.learn_time
                                          and self._rose_to_the_end()):
                         # the wheel has shown where the peak is (or that it is nearer)
