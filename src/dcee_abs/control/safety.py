@@ -24,7 +24,8 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   slow release is forgotten ``peak_memory`` after it ended, as what a lesson
   teaches is (0.9.2: before, a slow release that was no lesson was never
   forgotten, and on the sharp icy curve from 10 m/s it held the torque at the
-  floor, half what the tyre carried, for the last 16 s of the stop).  It starts at
+  floor, half what the tyre carried, for most of the last 16 s of the stop:
+  ``docs/robustness.md``).  It starts at
   ``hold_factor`` times the torque at which the release began, or, if less, at
   ``reapply_margin`` times the torque the tyre showed it can carry while the
   wheel spun up (the largest ``mu`` of the release after its lowest, below).
