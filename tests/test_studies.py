@@ -55,14 +55,19 @@ def test_the_robustness_study_tables_the_groups_and_the_papers_roads(tmp_path, m
     assert groups == ["change", "paper", "all"]                # no empty world or ice rows
     paper = [line for line in text.splitlines() if line.startswith("| dry |")]
     assert len(paper) == 1 and " / " in paper[0] and "lock 0.000 s" in paper[0]
-    runs = (tmp_path / "rb.runs.csv").read_text().splitlines()     # every run, one row each
-    assert runs[0].startswith("controller,group,road,v0,seed,stopped,distance_m,over_oracle")
-    assert len(runs) == 1 + 3 * 2 * 2
-    dry = [r.split(",") for r in runs if r.startswith('csp,paper,"dry",8,1,true,')]
-    assert len(dry) == 1 and dry[0][-5:-1] == ["5", "1.4601", "1.3", "-10.3522"]
-    assert 1.0 < float(dry[0][7]) < 1.5                       # over the oracle's distance
-    change = [r for r in runs if r.startswith('oracle,change,')]
-    assert len(change) == 2 and all(r.endswith(",,,,,") and ",1.00000," in r for r in change)
+    import csv
+    with open(tmp_path / "rb.runs.csv", newline="") as f:         # every run, one row each
+        runs = list(csv.DictReader(f))
+    assert list(runs[0])[:8] == ["controller", "group", "road", "v0", "seed", "stopped",
+                                 "distance_m", "over_oracle"]
+    assert len(runs) == 3 * 2 * 2
+    dry = [r for r in runs if (r["controller"], r["road"], r["seed"]) == ("csp", "dry", "1")]
+    assert len(dry) == 1 and dry[0]["stopped"] == "true" and dry[0]["v0"] == "8"
+    assert [dry[0][k] for k in "BCDE"] == ["5", "1.4601", "1.3", "-10.3522"]
+    assert 1.0 < float(dry[0]["over_oracle"]) < 1.5             # over the oracle's distance
+    change = [r for r in runs if r["controller"] == "oracle" and r["group"] == "change"]
+    assert len(change) == 2 and all(r["over_oracle"] == "1.00000" and r["B"] == "" and
+                                    r["peak_slip"] == "" for r in change)
     # one group only: its roads alone, and the command says so
     assert robustness.main(["--out", str(out), "--world", "0", "--ice", "0", "--seeds", "1",
                             "--controllers", "csp", "--workers", "1", "--groups", "change"]) == 0

@@ -182,11 +182,13 @@ def write_runs(path, got, rs, names, seeds) -> None:
     seed, stopped, distance [m], distance over the oracle's, longest lock [s], share
     of steps at torque 0, and the surface's B, C, D, E and peak slip (empty where the
     road is not one surface)."""
+    import csv
+
     from ..io import atomic_path
     head = ["controller", "group", "road", "v0", "seed", "stopped", "distance_m",
             "over_oracle", "wheel_lock_longest_s", "torque_zero_share", "B", "C", "D", "E",
             "peak_slip"]
-    rows = [",".join(head)]
+    rows = []
     for road in rs:
         s = getattr(parse_road(road[1]), "surface", None)       # (a change has none)
         shape = ([f"{s.B:g}", f"{s.C:g}", f"{s.D:g}", f"{s.E:g}", f"{-s.optimal_slip:.5f}"]
@@ -197,12 +199,14 @@ def write_runs(path, got, rs, names, seeds) -> None:
                 r = got[(c, road, seed)]
                 over = (f"{r['distance'] / ora['distance']:.5f}"
                         if r["stopped"] and ora["stopped"] else "")
-                rows.append(",".join([c, road[0], f'"{road[1]}"', f"{road[2]:g}", str(seed),
-                                      str(bool(r["stopped"])).lower(),
-                                      f"{r['distance']:.3f}" if r["stopped"] else "", over,
-                                      f"{r['longest']:.4f}", f"{r['released']:.4f}", *shape]))
-    with atomic_path(Path(path).absolute()) as tmp:
-        tmp.write_text("\n".join(rows) + "\n")
+                rows.append([c, road[0], road[1], f"{road[2]:g}", seed,
+                             str(bool(r["stopped"])).lower(),
+                             f"{r['distance']:.3f}" if r["stopped"] else "", over,
+                             f"{r['longest']:.4f}", f"{r['released']:.4f}", *shape])
+    with atomic_path(Path(path).absolute()) as tmp, open(tmp, "w", newline="") as f:
+        writer = csv.writer(f, lineterminator="\n")
+        writer.writerow(head)
+        writer.writerows(rows)
 
 
 def unstopped_lines(got, names, rs, seeds) -> list[str]:
