@@ -81,7 +81,7 @@ def test_bad_settings(kw, needle):
 def test_persistent_force_gap_requests_a_reset(retrogressive):
     c = _ready(retrogressive=retrogressive)
     for k in range(200):
-        c._watch_gap(0.2 + k * 1e-3, F_bar=4000.0, F_star_bar=6000.0)   # a 33 % gap
+        c._watch_gap(0.2 + k * 1e-3, 4000.0, 6000.0, STABLE)   # a 33 % gap
         if c.filter._reset_requested:
             break
     assert c.filter._reset_requested == retrogressive
@@ -89,8 +89,44 @@ def test_persistent_force_gap_requests_a_reset(retrogressive):
         assert 48 <= k <= 51                         # after 50 ms of gap (one from _ready)
     d = _ready()
     for k in range(200):                             # near the peak: no request
-        d._watch_gap(0.2 + k * 1e-3, F_bar=5990.0, F_star_bar=6000.0)
+        d._watch_gap(0.2 + k * 1e-3, 5990.0, 6000.0, STABLE)
     assert not d.filter._reset_requested
+
+
+#: Particles of the paper's dry curve at a slip of -0.05, before its peak (-0.17).
+STABLE = _dry_particles(40, kappa=-0.05)
+#: A sharp curve (C = 2, E = -10: the world's) whose friction collapses behind its peak
+#: at a slip of 0.022: at -0.1 it holds 0.13 of its peak.
+SHARP = (24.6, 2.0, 0.244, -10.3)
+
+
+def test_no_force_gap_reset_while_the_belief_has_the_wheel_behind_a_collapsed_peak():
+    """Behind the peak of a curve whose friction collapses the gap is what the wheel
+    spinning up shows, not a wrong belief: a reset (the whole prior drawn again) would
+    throw the right curve away (0.9.2: on the sharp curve from 6 m/s down, 13 resets,
+    each to a believed peak of 0.8 where the road had 0.24)."""
+    behind = _dry_particles(40, kappa=-0.1)
+    behind[:, 3:] = SHARP
+    model = _ready().filter.model
+    f = model.forces(*(behind[:, i] for i in range(7)))
+    assert np.all(f.dFx_f < 0) and np.all(-f.Fx_f < 0.5 * 0.244 * f.Fz_f)   # (the premise)
+    c = _ready()
+    for k in range(200):
+        c._watch_gap(0.2 + k * 1e-3, 300.0, 1100.0, behind)
+    assert not c.filter._reset_requested
+    before = behind.copy()                            # the same curve, before its peak
+    before[:, 1] = 20.0 * (1 - 0.01) / VEH.R
+    for k in range(200):
+        c._watch_gap(0.4 + k * 1e-3, 300.0, 1100.0, before)
+        if c.filter._reset_requested:
+            break
+    assert c.filter._reset_requested and 48 <= k <= 51
+    c.filter._reset_requested = False
+    for k in range(100):                              # behind the peak again: the gap
+        c._watch_gap(0.6 + k * 1e-3, 300.0, 1100.0, behind)   # has not closed, so
+    for k in range(200):                              # it does not fire again
+        c._watch_gap(0.7 + k * 1e-3, 300.0, 1100.0, before)
+    assert not c.filter._reset_requested
 
 
 def test_a_force_gap_resets_once_until_it_closes():
@@ -100,14 +136,14 @@ def test_a_force_gap_resets_once_until_it_closes():
     c = _ready()
     asked = []
     for k in range(1000):                            # a gap that lasts a second
-        c._watch_gap(0.2 + k * 1e-3, F_bar=4000.0, F_star_bar=6000.0)
+        c._watch_gap(0.2 + k * 1e-3, 4000.0, 6000.0, STABLE)
         if c.filter._reset_requested:
             asked.append(k)
             c.filter._reset_requested = False        # (the filter's next step takes it)
     assert len(asked) == 1 and 48 <= asked[0] <= 51
-    c._watch_gap(1.2, F_bar=5990.0, F_star_bar=6000.0)     # it closes for one period
+    c._watch_gap(1.2, 5990.0, 6000.0, STABLE)     # it closes for one period
     for k in range(1, 200):                          # and opens again
-        c._watch_gap(1.2 + k * 1e-3, F_bar=4000.0, F_star_bar=6000.0)
+        c._watch_gap(1.2 + k * 1e-3, 4000.0, 6000.0, STABLE)
         if c.filter._reset_requested:
             break
     assert c.filter._reset_requested and 48 <= k <= 51
@@ -151,6 +187,52 @@ def test_evaluate_predicts_each_action_like_the_model_does():
         F[a], F_star[a] = model.braking_force_and_peak(model.predict(sub, ua))
     for ours, ref in zip(c.evaluate(sub, u), _reference_terms(F, F_star, c.sigma_f)):
         assert np.allclose(ours, ref, rtol=1e-12, atol=1e-9)
+
+
+def test_evaluate_over_a_horizon_holds_each_torque_that_many_periods():
+    c = _ready()
+    sub = _dry_particles(40, kappa=-0.03)
+    sub[:, 5] = np.random.default_rng(6).uniform(0.6, 1.2, 40)
+    u = np.array([0.0, 1000.0, 3000.0])
+    model = c.filter.model
+    F = np.empty((3, 40))
+    F_star = np.empty((3, 40))
+    for a, ua in enumerate(u):
+        x = sub
+        for _ in range(4):
+            x = model.predict(x, ua)
+        F[a], F_star[a] = model.braking_force_and_peak(x)
+    for ours, ref in zip(c.evaluate(sub, u, periods=4), _reference_terms(F, F_star, c.sigma_f)):
+        assert np.allclose(ours, ref, rtol=1e-12, atol=1e-9)
+    with pytest.raises(ValueError, match="periods=0"):
+        model.predicted_force_and_peak(sub, u, periods=0)
+
+
+@pytest.mark.parametrize("U,curve,periods", [(20.0, DRY.coefficients, 1),
+                                             (2.0, DRY.coefficients, 1),
+                                             (1.0, DRY.coefficients, 2),
+                                             (0.5, DRY.coefficients, 5),
+                                             (20.0, SHARP, 1), (5.0, SHARP, 3),
+                                             (2.0, SHARP, 8), (0.5, SHARP, 10)])
+def test_the_horizon_grows_where_one_step_moves_the_slip_past_the_peak(U, curve, periods):
+    """Periods held = the slip the largest step (400 N m) moves in one period,
+    ``400 R dt / (I_w U)``, over a quarter of the believed peak slip (dry 0.150, the
+    sharp curve 0.022), rounded, in 1..10."""
+    c = _ready()
+
+    class Post:
+        mean = np.array([U, U / VEH.R, U / VEH.R, *curve])
+    assert c._horizon(Post) == periods
+    assert _ready(horizon_fraction=0.0)._horizon(Post) == 1      # the paper's one period
+
+
+@pytest.mark.parametrize("kw,needle", [({"horizon_fraction": -1.0}, "horizon_fraction"),
+                                       ({"horizon_fraction": float("inf")}, "horizon_fraction"),
+                                       ({"horizon_max": 0}, "horizon_max"),
+                                       ({"horizon_max": 2.5}, "horizon_max")])
+def test_bad_horizons_are_named(kw, needle):
+    with pytest.raises(ValueError, match=needle):
+        DCEEController(**kw)
 
 
 def test_the_inner_filter_takes_the_given_prior():

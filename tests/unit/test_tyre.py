@@ -66,3 +66,18 @@ def test_slope_matches_finite_differences(surface):
     assert np.allclose(exact, fd, rtol=1e-6, atol=1e-6)
     assert magic_formula_slope(surface.optimal_slip, *surface.coefficients) == \
         pytest.approx(0.0, abs=1e-6)
+
+
+def test_the_closed_form_peak_slip_is_where_a_fine_grid_finds_the_peak():
+    """Against the largest friction on a grid of 400 001 slips, over the world's box
+    (E up to 2, where phi folds back and the peak lies at 1 / sqrt(E - 1))."""
+    from dcee_abs.road.tyre import magic_formula_peak_slip
+    rng = np.random.default_rng(0)
+    grid = np.linspace(1e-6, 1.0, 400001)
+    for _ in range(100):
+        B, C, D, E = rng.uniform(4, 30), rng.uniform(1.0, 2.0), rng.uniform(0.05, 1.6), \
+            rng.uniform(-15, 2)
+        ref = grid[np.argmax(-magic_formula(-grid, B, C, D, E))]
+        assert abs(magic_formula_peak_slip(B, C, E) - ref) < 1e-5
+    assert abs(magic_formula_peak_slip(*DRY.coefficients[:2], DRY.E) + DRY.optimal_slip) < 1e-6
+    assert magic_formula_peak_slip(10.0, 0.9, 0.0) == 1.0       # C <= 1: no interior peak

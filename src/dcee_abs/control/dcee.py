@@ -42,7 +42,7 @@ from ..estimation.rpf import check_particle_count
 from ..paper import DCEE_M, DCEE_SIGMA_F
 from ..road._kernels import slip
 from ..vehicle.actuator import IdealBrake, parse_actuator
-from ..road.tyre import U_FLOOR
+from ..road.tyre import U_FLOOR, magic_formula_peak_slip
 from . import _kernels as kernels
 from .fault_handling import NO_FAULT_RECORD, FaultHandler, fault_handler
 from .safety import LockGuard
@@ -58,13 +58,16 @@ DEFAULT_ROUGHENING = (0.0, 0.0, 0.0, 0.1, 0.01, 0.01, 0.1)
 DEFAULT_RELATIVE_ROUGHENING = (0.0, 0.0, 0.0, 0.0, 0.0, 0.015, 0.0)
 #: Force-gap reset: (relative gap (F*_bar - F_bar) / F*_bar, seconds it must last).
 DEFAULT_GAP_RESET = (0.15, 0.05)
+#: Prediction horizon: (fraction of the believed peak slip, most periods) (see
+#: ``horizon_fraction``, docs/dcee.md).
+DEFAULT_HORIZON = (0.25, 10)
 
 
 #: The settings that make :class:`DCEEController` the paper's controller: no lock
 #: guard and no wide prior (``dcee-abs reproduce`` runs it so).  The defaults add
 #: both since 0.9.0 (``docs/robustness.md``: off the paper's roads the paper's
 #: controller held wheels locked for seconds).
-PAPER_SETTINGS = {"guard": False, "wide_prior": False}
+PAPER_SETTINGS = {"guard": False, "wide_prior": False, "horizon_fraction": 0.0}
 #: Measured rear slip past which the four-wheel rear torque is released [-].
 REAR_RELEASE_SLIP = 0.2
 
@@ -107,7 +110,11 @@ class DCEEController:
         the gap must close before it fires again (a reset that did not close it
         is not repeated; 0.9.2: on the sharp icy curve below 4 m/s, where the
         filter cannot learn the curve again, it fired every 0.1 s for 20 s, each
-        time drawing the parameters from the whole prior); off with
+        time drawing the parameters from the whole prior); not counted while
+        most drawn particles have the wheel behind a peak where their friction has
+        collapsed below half of ``D`` (there the gap is the wheel spinning up, and
+        0.9.3: on the sharp C = 2 world curve a reset every few tenths of a second
+        from 6 m/s down threw the right curve away for the prior's); off with
         retrogressive resampling.  None: off.
     step_ratio : float
         The filter model's longest sub-step in units of the wheel time constant
@@ -166,6 +173,22 @@ class DCEEController:
     gate : float or None
         The inner filter's innovation gate [standard deviations] (see
         :class:`~dcee_abs.estimation.RegularizedParticleFilter`; None: off).
+    horizon_fraction : float
+        Each candidate torque is held for ``round(s / (horizon_fraction k*))``
+        periods (at least 1, at most ``horizon_max``) before its force and peak are
+        predicted, where ``s = max|tau| R dt / (I_w U)`` is the slip the largest
+        torque step moves in one period and ``k*`` the believed peak slip (of the
+        posterior mean's curve; :func:`~dcee_abs.road.tyre.magic_formula_peak_slip`)
+        [-] (default 0.25; 0: one period always, the paper's, in
+        :data:`PAPER_SETTINGS`).  The step moves the slip as ``1 / U``: at 2 m/s one
+        period of +400 N m takes a wheel from free rolling to the peak of a sharp
+        curve (C near 2, peak slip 0.02), which looks ideal one period ahead, and
+        behind it the next, where the friction has collapsed and the wheel takes a
+        tenth of a second at zero torque to spin up again (0.9.2: on the C = 2
+        world curve the car did not stop, ``docs/dcee.md``).  On the paper's dry
+        curve (peak slip 0.15) the horizon grows only below 1.6 m/s.
+    horizon_max : int
+        Most periods of that horizon (default 10) [-].
     rear_friction_share : float
         With all four brakes (``ControlContext.brakes == "all"``): the rear
         axle's torque is this share of the front's, times the ratio of the axle
@@ -198,7 +221,8 @@ class DCEEController:
                  model_actuator: bool = True,
                  guard: LockGuard | bool | None = True,
                  fault_handling: FaultHandler | bool = True, gate: float | None = 6.0,
-                 rear_friction_share: float = 1.0) -> None:
+                 rear_friction_share: float = 1.0, horizon_fraction: float = DEFAULT_HORIZON[0],
+                 horizon_max: int = DEFAULT_HORIZON[1]) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
             raise ValueError(f"actions {actions!r} must be two or more finite increments")
@@ -248,6 +272,13 @@ class DCEEController:
         if not 0 < rear_friction_share <= 1.5:
             raise ValueError(f"rear_friction_share {rear_friction_share!r} must be in (0, 1.5]")
         self.rear_friction_share = float(rear_friction_share)
+        if not (horizon_fraction >= 0 and math.isfinite(horizon_fraction)):
+            raise ValueError(f"horizon_fraction {horizon_fraction!r} must be >= 0 and finite")
+        if int(horizon_max) != horizon_max or horizon_max < 1:
+            raise ValueError(f"horizon_max {horizon_max!r} must be an integer >= 1")
+        self.horizon_fraction = float(horizon_fraction)
+        self.horizon_max = int(horizon_max)
+        self._largest_step = float(np.max(np.abs(actions)))
         self.filter: RegularizedParticleFilter | None = None
         self._resampler = StratifiedResampler()
         self._diag = dict.fromkeys(self.diagnostic_fields, 0.0)
@@ -258,7 +289,9 @@ class DCEEController:
                 f"N m, M={self.M}, sigma_f={self.sigma_f:g} N, cost={self.cost}, "
                 f"roughening={self.roughening}, relative={self.relative_roughening}, retrogressive="
                 f"{self.trigger if self.retrogressive else 'off'}, gap_reset={self.gap_reset}, "
-                f"step_ratio={self.step_ratio:g} below {self.step_ratio_below:g} m/s"
+                f"step_ratio={self.step_ratio:g} below {self.step_ratio_below:g} m/s, "
+                + (f"horizon {self.horizon_fraction:g} of the peak slip (at most "
+                   f"{self.horizon_max} periods)" if self.horizon_fraction else "one period")
                 + ("" if self.prior is None else f", prior {self.prior}")
                 + (", when lost the world box (front brakes only)" if self._wide_default else
                    ", no wide prior" if self.wide_prior is None else
@@ -360,7 +393,7 @@ class DCEEController:
         else:
             rear = 0.0
         F_bar, F_star_bar, P = self.evaluate(sub, u if brake is None else self._arriving(u),
-                                             rear)
+                                             rear, self._horizon(post))
         gap = F_bar - F_star_bar
         J = gap * gap + P if self.cost == "squared" else np.abs(gap) + P
         a = int(np.argmin(J))
@@ -375,7 +408,7 @@ class DCEEController:
         if self.faults is not None:
             out = self.faults.command(out)
             self._u, self._u_rear = (out, 0.0) if not self._four else out
-        self._watch_gap(measurement.t, float(F_bar[a]), float(F_star_bar[a]))
+        self._watch_gap(measurement.t, float(F_bar[a]), float(F_star_bar[a]), sub)
         # The diagnostics record is assembled when read, outside the control step.
         self._last = (float(u[a] - base), float(F_bar[a]), float(F_star_bar[a]), self._P,
                       float(J[a]), post, f.diagnostics["n_eff"], f.diagnostics["resets"])
@@ -414,7 +447,7 @@ class DCEEController:
             return commands                  # (the torque is the command: no copy per candidate)
         return np.array([self._brake.preview(c, self._arrival) for c in commands])
 
-    def _watch_gap(self, t: float, F_bar: float, F_star_bar: float) -> None:
+    def _watch_gap(self, t: float, F_bar: float, F_star_bar: float, sub: np.ndarray) -> None:
         if self.gap_reset is None or not self.retrogressive:
             return
         if self.filter.diagnostics["reset"]:
@@ -422,7 +455,10 @@ class DCEEController:
             self._gap_time = 0.0
         g, T = self.gap_reset
         if F_star_bar > 0 and (F_star_bar - F_bar) > g * F_star_bar:
-            self._gap_time += self._ctx.dt
+            # (not counted while the belief has the wheel behind a collapsed peak,
+            # where a gap is the wheel spinning up, not a wrong belief)
+            if not self._believed_collapsed(sub):
+                self._gap_time += self._ctx.dt
         else:
             self._gap_time = 0.0
             self._gap_armed = True          # the gap closed: the next one may fire
@@ -432,7 +468,26 @@ class DCEEController:
             self._last_reset_t = t
             self._gap_armed = False
 
-    def evaluate(self, sub: np.ndarray, u: np.ndarray, u_rear: float = 0.0):
+    def _horizon(self, post) -> int:
+        """Periods each candidate torque is held for in the prediction
+        (``horizon_fraction``), from the posterior mean."""
+        if self.horizon_fraction == 0.0:
+            return 1
+        mean = post.mean
+        v = self._ctx.vehicle
+        # the slip the largest torque step moves in one period, I_w dkappa/dt = R dT / U
+        step = self._largest_step * v.R * self._ctx.dt / (v.I_w * max(mean[COL["U"]], U_FLOOR))
+        peak = magic_formula_peak_slip(mean[COL["B"]], mean[COL["C"]], mean[COL["E"]])
+        return int(min(max(round(step / (self.horizon_fraction * peak)), 1), self.horizon_max))
+
+    def _believed_collapsed(self, sub: np.ndarray) -> bool:
+        """Whether most drawn particles have the wheel behind the peak of their curve,
+        where its friction has collapsed below half its peak ``D``."""
+        f = self.filter.model.forces(*(sub[:, i] for i in range(7)))
+        collapsed = (f.dFx_f < 0.0) & (np.abs(f.Fx_f) < 0.5 * sub[:, COL["D"]] * f.Fz_f)
+        return bool(np.mean(collapsed) >= 0.5)
+
+    def evaluate(self, sub: np.ndarray, u: np.ndarray, u_rear: float = 0.0, periods: int = 1):
         """``F_bar``, ``F*_bar`` [N] and ``P`` [N^2] of each candidate torque.
 
         Parameters
@@ -443,12 +498,15 @@ class DCEEController:
             Candidate torques per front wheel [N m].
         u_rear : float
             The rear wheels' torque over the period [N m] (0: front-only braking).
+        periods : int
+            Periods each torque is held for before the force is predicted (1: the
+            paper's one period, eq. 23).
 
         Returns
         -------
         tuple of three ndarray (A,)
         """
-        F, F_star = self.filter.model.predicted_force_and_peak(sub, u, u_rear)
+        F, F_star = self.filter.model.predicted_force_and_peak(sub, u, u_rear, periods)
         out = np.empty((3, F.shape[0]))
         kernels.dual_terms(F, F_star, self.sigma_f, out)
         return out[0], out[1], out[2]

@@ -249,16 +249,17 @@ def predict(values, u, ur, p, substeps, max_substeps, out):
 
 
 @njit(**KERNEL)
-def predicted_force_and_peak(values, u, ur, p, substeps, max_substeps, F, F_star):
-    """Each of ``M`` particles predicted one period under each of ``A`` front torques
-    (and the rear torque ``ur``); the front force and peak of each, action-major into
-    ``F``, ``F_star`` ``(A M,)``."""
+def predicted_force_and_peak(values, u, ur, p, substeps, max_substeps, periods, F, F_star):
+    """Each of ``M`` particles predicted ``periods`` periods under each of ``A`` front
+    torques held (and the rear torque ``ur``); the front force and peak of each at the
+    end, action-major into ``F``, ``F_star`` ``(A M,)``."""
     A, M = u.size, values.shape[0]
     U, wf, wr, B, C, D, E = columns(values, A)        # action-major copies of the M particles
     u_all = np.empty(A * M)
     for a in range(A):
         u_all[a * M:(a + 1) * M] = u[a]
-    advance(U, wf, wr, B, C, D, E, u_all, ur, p, substeps, max_substeps)
+    for _ in range(periods):
+        advance(U, wf, wr, B, C, D, E, u_all, ur, p, substeps, max_substeps)
     front_force_and_peak(U, wf, wr, B, C, D, E, p, F, F_star)
 
 

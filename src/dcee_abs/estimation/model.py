@@ -188,12 +188,13 @@ class DoubleCornerModel:
         kernels.force_and_peak(values, self._p, F, F_star)
         return F, F_star
 
-    def predicted_force_and_peak(self, values: np.ndarray, torques,
-                                 u_rear: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-        """Front force and peak [N] of each particle one period ahead under each torque.
+    def predicted_force_and_peak(self, values: np.ndarray, torques, u_rear: float = 0.0,
+                                 periods: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """Front force and peak [N] of each particle ``periods`` periods ahead under each
+        torque held.
 
-        What DCEE's dual cost needs (Section IV-B): every particle is predicted
-        with every candidate torque (:meth:`predict`), then
+        What DCEE's dual cost needs (Section IV-B, one period): every particle is
+        predicted with every candidate torque (:meth:`predict`), then
         :meth:`braking_force_and_peak` of the predictions, in one compiled call.
 
         Parameters
@@ -204,6 +205,8 @@ class DoubleCornerModel:
             Candidate brake torques per front wheel [N m].
         u_rear : float
             Brake torque per rear wheel over the period [N m] (0: front-only).
+        periods : int
+            Control periods each torque is held for (1: eq. 23's one period).
 
         Returns
         -------
@@ -211,10 +214,12 @@ class DoubleCornerModel:
             Predicted force and peak of particle ``m`` under torque ``a``, per
             front tyre [N].
         """
+        if int(periods) != periods or periods < 1:
+            raise ValueError(f"periods={periods!r} must be an integer >= 1")
         values = np.ascontiguousarray(values, dtype=float)
         torques = np.ascontiguousarray(torques, dtype=float).reshape(-1)
         A, M = torques.size, values.shape[0]
         F, F_star = np.empty(A * M), np.empty(A * M)
         kernels.predicted_force_and_peak(values, torques, float(u_rear), self._p, self.substeps,
-                                         self.max_substeps, F, F_star)
+                                         self.max_substeps, int(periods), F, F_star)
         return F.reshape(A, M), F_star.reshape(A, M)

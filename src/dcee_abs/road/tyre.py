@@ -14,6 +14,8 @@ literature's positive braking slip ``lam = -kappa`` is offered by
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -89,3 +91,34 @@ def magic_formula_slope(kappa: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLi
     :func:`magic_formula`.
     """
     return magic_formula_slope_ufunc(*as_floats(kappa, B, C, D, E))
+
+
+def magic_formula_peak_slip(B: float, C: float, E: float) -> float:
+    """Slip magnitude of the Magic Formula's largest friction [-] (positive; eq. 8).
+
+    With ``x = B kappa`` and ``phi(x) = x - E (x - atan x)`` the friction is
+    ``D sin(C atan(phi))``, largest where ``C atan(phi) = pi / 2``, that is
+    ``phi = tan(pi / (2 C))``.  For ``E <= 1`` ``phi`` rises with ``x`` and the
+    peak is that root (found by bisection); for ``E > 1`` ``phi`` is largest at
+    ``x = 1 / sqrt(E - 1)``, which is the peak if ``phi`` stays below the root's
+    value.  ``C <= 1``: the friction rises to full slip (1 returned).  Scalar, in
+    plain Python (a few microseconds), for controllers that need it each period.
+    """
+    if not (B > 0 and C > 1):
+        return 1.0
+    target = math.tan(math.pi / (2.0 * C))
+
+    def phi(x):
+        return x - E * (x - math.atan(x))
+
+    hi = 1.0 / math.sqrt(E - 1.0) if E > 1.0 else B
+    if phi(hi) <= target:
+        return min(hi / B, 1.0)
+    lo = 0.0
+    for _ in range(32):
+        mid = 0.5 * (lo + hi)
+        if phi(mid) < target:
+            lo = mid
+        else:
+            hi = mid
+    return min(0.5 * (lo + hi) / B, 1.0)
