@@ -192,6 +192,36 @@ def test_the_floor_and_the_fallback_keep_braking():
     assert g.diagnostics["guard_fallback"] == 1.0 and u[-1] > floor  # stalled: slip law
 
 
+def test_a_controller_that_declares_its_estimate_lost_gets_the_fallback_at_once():
+    """Told ``lost``, the guard brakes on the slip law from the first period, whatever
+    the controller asks: the same torque for an ask of 0 and of 3000 N m, above the
+    floor (the wheel rolls at slip -0.02, short of the law's -0.06)."""
+    ends = []
+    for ask in (0.0, 3000.0):
+        g = guard()
+        u = [g.apply(meas(k, 10.0, -0.02, 0.0), ask, lost=True) for k in range(50)]
+        assert g.diagnostics["guard_fallback"] == 1.0
+        ends.append(u[-1])
+    floor = VEH.R * 0.03 * VEH.static_axle_loads[0] / 2
+    assert ends[0] == pytest.approx(ends[1], rel=1e-12)
+    assert floor < ends[0] < 3000.0
+    g = guard()                                   # not lost: a full ask goes through
+    assert g.apply(meas(0, 10.0, -0.02, 0.0), 3000.0) == 3000.0
+
+
+def test_dcee_brakes_on_the_fallback_while_its_filter_is_lost():
+    """Not told of its slow brake, DCEE's filter is lost on dry within a second and
+    stays lost (the wheel never does what the model predicts); before 0.9.4 it then
+    asked 0 with bursts every 50-70 ms, and two of three dry seeds did not stop."""
+    from dcee_abs.control.dcee import DCEEController
+    r = simulate(DCEEController(model_actuator=False), "dry", 20.0, seed=0,
+                 actuator="hydraulic")
+    lost = r.signals["est_diag_lost"] > 0
+    assert lost.mean() > 0.5                                   # (the premise)
+    assert r.metrics.stopped
+    assert r.signals["ctrl_guard_fallback"][lost].mean() > 0.5
+
+
 def test_dcee_with_the_guard_never_locks_on_ice():
     from dcee_abs.control.dcee import DCEEController
     off = simulate(DCEEController(), "12,1.5,0.1,0.5", 8.0, seed=0).metrics
@@ -214,7 +244,7 @@ class _Scripted(LockGuard):
         super().__init__()
         self.at, self.key = at, key
 
-    def apply(self, measurement, proposed):
+    def apply(self, measurement, proposed, lost=False):
         u = super().apply(measurement, proposed)
         if measurement.k >= self.at:
             self.diagnostics[self.key] = 1.0

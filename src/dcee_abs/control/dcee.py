@@ -68,6 +68,8 @@ DEFAULT_HORIZON = (0.25, 10)
 #: both since 0.9.0 (``docs/robustness.md``: off the paper's roads the paper's
 #: controller held wheels locked for seconds).
 PAPER_SETTINGS = {"guard": False, "wide_prior": False, "horizon_fraction": 0.0}
+#: Time the filter must have been lost before the guard brakes on its own [s].
+LOST_FALLBACK_TIME = 0.2
 #: Measured rear slip past which the four-wheel rear torque is released [-].
 REAR_RELEASE_SLIP = 0.2
 
@@ -161,7 +163,9 @@ class DCEEController:
         (:class:`~dcee_abs.control.safety.LockGuard`; True, the default since
         0.9.0: its defaults, told of the brake when DCEE is, ``model_actuator``;
         False or None: none, the paper's controller, :data:`PAPER_SETTINGS`).
-        Measured with the wide prior on SPEC 11's world
+        While the inner filter has been lost for :data:`LOST_FALLBACK_TIME` DCEE
+        tells the guard so, and the guard brakes on its fallback's slip law
+        (0.9.4, front brakes only; ``docs/reliability.md``).  Measured with the wide prior on SPEC 11's world
         (``docs/robustness.md``: no lock over 0.1 s, where the paper's
         controller held wheels locked for seconds) and on four wheels
         (``docs/four_wheel.md``).
@@ -357,6 +361,7 @@ class DCEEController:
         self._gap_time = 0.0
         self._last_reset_t = 0.0
         self._gap_armed = True
+        self._lost_for = 0.0
 
     def step(self, measurement: Measurement) -> float:
         f = self.filter
@@ -401,7 +406,12 @@ class DCEEController:
         self._u = float(u[a])
         if self.guard is not None:
             lessons = self.guard.diagnostics.get("guard_lessons", 0.0)
-            self._u = self.guard.apply(measurement, self._u)
+            # (front brakes only: with four, the filter declares itself lost on dry in
+            # every seed while DCEE brakes well, docs/four_wheel.md)
+            lost = f.diagnostics["lost"] and not self._four
+            self._lost_for = self._lost_for + self._ctx.dt if lost else 0.0
+            self._u = self.guard.apply(measurement, self._u,
+                                       lost=self._lost_for >= LOST_FALLBACK_TIME)
             if self.guard.diagnostics["guard_lessons"] > lessons:
                 f.request_widen()           # the wheel showed a peak the prior did not hold
         out = (self._u, self._u_rear) if self._four else self._u

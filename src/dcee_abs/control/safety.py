@@ -61,7 +61,13 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   ``stall_time`` while the car still moves, its estimate is taken as lost and
   the guard brakes on its own: the slip law of the baselines holding
   ``fallback_slip`` (a slip that brakes on every road of SPEC 11's world), until
-  the controller asks for more again.
+  the controller asks for more again.  A controller may also declare its estimate
+  lost (``apply(..., lost=True)``; DCEE does once its filter has been lost for
+  0.2 s): the guard then brakes on that slip law whatever the controller asks,
+  until the estimate is found again (0.9.4: DCEE not told of a hydraulic brake,
+  its filter lost on dry, asked 0 with bursts above the floor every 50-70 ms,
+  each of which ended the stall count, and the car did not stop:
+  ``docs/reliability.md``).
 
 **The brake.**  Told of a lagging brake (``ControlContext.actuator``, the hydraulic
 preset of SPEC 12), the guard follows it as DCEE does: the friction the wheel shows
@@ -212,8 +218,10 @@ class LockGuard:
         self._peak_mu = math.inf                  # the friction it showed there [-]
         self.diagnostics = dict.fromkeys(self.fields, 0.0)
 
-    def apply(self, measurement: Measurement, proposed: float) -> float:
-        """The torque to apply [N m] given the controller's ``proposed`` one."""
+    def apply(self, measurement: Measurement, proposed: float, lost: bool = False) -> float:
+        """The torque to apply [N m] given the controller's ``proposed`` one; ``lost``:
+        the controller declares its estimate lost, and the guard brakes on its own
+        (the fallback's slip law, whatever the controller asks)."""
         sc, t, dt = self._sc, measurement.t, self._ctx.dt
         # the torque the wheel got over the last period, and the brake's state now
         applied = self._brake.apply(measurement.u_prev) if measurement.k > 0 else 0.0
@@ -286,7 +294,14 @@ class LockGuard:
                     self._ceiling *= 2.0 ** (dt / self.reapply_doubling)
                 u = min(u, self._ceiling)
                 self._stalled_for = self._stalled_for + dt if proposed < self._floor else 0.0
-                if sc.kappa > -self._peak_slip:         # not past the peak: brake at least this
+                if lost:
+                    fallback = True
+                    target = max(self.fallback_slip, -0.8 * self._peak_slip)
+                    u = slip_tracking_torque(sc.kappa, target, sc.U, -sc.decel, sc.Fx,
+                                             self._ctx.vehicle)
+                    if sc.kappa > -self._peak_slip:
+                        u = max(u, self._floor)
+                elif sc.kappa > -self._peak_slip:       # not past the peak: brake at least this
                     if self._stalled_for >= self.stall_time:
                         fallback = True
                         target = max(self.fallback_slip, -0.8 * self._peak_slip)
