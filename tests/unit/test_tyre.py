@@ -81,3 +81,7 @@ def test_the_closed_form_peak_slip_is_where_a_fine_grid_finds_the_peak():
         assert abs(magic_formula_peak_slip(B, C, E) - ref) < 1e-5
     assert abs(magic_formula_peak_slip(*DRY.coefficients[:2], DRY.E) + DRY.optimal_slip) < 1e-6
     assert magic_formula_peak_slip(10.0, 0.9, 0.0) == 1.0       # C <= 1: no interior peak
+    peak = magic_formula_peak_slip(*DRY.coefficients[:2], DRY.E)
+    assert magic_formula_peak_slip(*DRY.coefficients[:2], DRY.E, limit=0.5 * peak) == 0.5 * peak
+    assert abs(magic_formula_peak_slip(*DRY.coefficients[:2], DRY.E, limit=2 * peak)
+               - peak) < 1e-9

@@ -487,7 +487,9 @@ class DCEEController:
         v = self._ctx.vehicle
         # the slip the largest torque step moves in one period, I_w dkappa/dt = R dT / U
         step = self._largest_step * v.R * self._ctx.dt / (v.I_w * max(mean[COL["U"]], U_FLOOR))
-        peak = magic_formula_peak_slip(mean[COL["B"]], mean[COL["C"]], mean[COL["E"]])
+        # (a peak beyond step / (0.75 fraction) gives one period: no need to find it)
+        peak = magic_formula_peak_slip(mean[COL["B"]], mean[COL["C"]], mean[COL["E"]],
+                                       limit=step / (0.75 * self.horizon_fraction))
         return int(min(max(round(step / (self.horizon_fraction * peak)), 1), self.horizon_max))
 
     def _believed_collapsed(self, sub: np.ndarray) -> bool:

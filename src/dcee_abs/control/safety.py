@@ -294,19 +294,15 @@ class LockGuard:
                     self._ceiling *= 2.0 ** (dt / self.reapply_doubling)
                 u = min(u, self._ceiling)
                 self._stalled_for = self._stalled_for + dt if proposed < self._floor else 0.0
-                if lost:
+                if lost:                                # whatever the controller asks
                     fallback = True
-                    target = max(self.fallback_slip, -0.8 * self._peak_slip)
-                    u = slip_tracking_torque(sc.kappa, target, sc.U, -sc.decel, sc.Fx,
-                                             self._ctx.vehicle)
+                    u = self._fallback_torque(sc)
                     if sc.kappa > -self._peak_slip:
                         u = max(u, self._floor)
                 elif sc.kappa > -self._peak_slip:       # not past the peak: brake at least this
                     if self._stalled_for >= self.stall_time:
                         fallback = True
-                        target = max(self.fallback_slip, -0.8 * self._peak_slip)
-                        u = max(u, slip_tracking_torque(sc.kappa, target, sc.U,
-                                                        -sc.decel, sc.Fx, self._ctx.vehicle))
+                        u = max(u, self._fallback_torque(sc))
                     u = max(u, self._floor)
         u = min(max(u, 0.0), self._ctx.u_max)
         self.diagnostics = {"guard_release": float(self._releasing),
@@ -314,6 +310,12 @@ class LockGuard:
                             "guard_releases": float(self._releases),
                             "guard_lessons": float(self._lessons)}
         return u
+
+    def _fallback_torque(self, sc) -> float:
+        """The fallback's torque [N m]: the baselines' slip law holding ``fallback_slip``,
+        or 0.8 times the slip of the peak the wheel has shown if that is less."""
+        target = max(self.fallback_slip, -0.8 * self._peak_slip)
+        return slip_tracking_torque(sc.kappa, target, sc.U, -sc.decel, sc.Fx, self._ctx.vehicle)
 
     def _rose_to_the_end(self) -> bool:
         """Whether the friction the wheel showed rose to the end of this release: its

@@ -93,8 +93,9 @@ def magic_formula_slope(kappa: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLi
     return magic_formula_slope_ufunc(*as_floats(kappa, B, C, D, E))
 
 
-def magic_formula_peak_slip(B: float, C: float, E: float) -> float:
-    """Slip magnitude of the Magic Formula's largest friction [-] (positive; eq. 8).
+def magic_formula_peak_slip(B: float, C: float, E: float, limit: float = 1.0) -> float:
+    """Slip magnitude of the Magic Formula's largest friction [-] (positive; eq. 8), or
+    ``limit`` [-] if the peak lies beyond it (one evaluation of ``phi`` then).
 
     With ``x = B kappa`` and ``phi(x) = x - E (x - atan x)`` the friction is
     ``D sin(C atan(phi))``, largest where ``C atan(phi) = pi / 2``, that is
@@ -111,9 +112,10 @@ def magic_formula_peak_slip(B: float, C: float, E: float) -> float:
     def phi(x):
         return x - E * (x - math.atan(x))
 
-    hi = 1.0 / math.sqrt(E - 1.0) if E > 1.0 else B
-    if phi(hi) <= target:
-        return min(hi / B, 1.0)
+    limit = min(limit, 1.0)
+    hi = min(1.0 / math.sqrt(E - 1.0), B * limit) if E > 1.0 else B * limit
+    if phi(hi) <= target:               # the fold (E > 1), or the peak lies beyond the limit
+        return min(hi / B, limit)
     lo = 0.0
     for _ in range(32):
         mid = 0.5 * (lo + hi)
@@ -121,4 +123,4 @@ def magic_formula_peak_slip(B: float, C: float, E: float) -> float:
             lo = mid
         else:
             hi = mid
-    return min(0.5 * (lo + hi) / B, 1.0)
+    return min(0.5 * (lo + hi) / B, limit)
