@@ -16,3 +16,8 @@ def test_bench_parts_report_their_figures():
                                "peak_rss_mb": 100.0})
     assert "250 (default)" in text and "simulated s per wall s" in text
     assert "machine speed check" in text
+
+
+def test_the_bench_times_dcee_with_the_brake_it_is_given():
+    c = bench.controller_step_times(250, v0=3.0, actuator="hydraulic")
+    assert c["steps"] > 0 and c["median_us"] > 0

@@ -305,3 +305,10 @@ def test_run_brakes_all_four_wheels(capsys):
     assert 0.99 < obj["distance_ratio"] < 1.02        # the four-wheel bound
     assert main(["run", "--speed", "10", "--controller", "oracle", "--brakes", "rear"]) == 2
     assert "brakes" in capsys.readouterr().err
+
+
+def test_bench_names_a_bad_brake_in_one_line():
+    proc = subprocess.run([sys.executable, "-m", "dcee_abs.cli", "bench", "--actuator", "nope"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "unknown actuator 'nope'" in proc.stderr and "Traceback" not in proc.stderr

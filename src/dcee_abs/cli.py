@@ -110,6 +110,9 @@ def _build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="controller step time, plant speed, a whole stop")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
+    bench.add_argument("--actuator", default="ideal",
+                       help="the brake of the timed stops (told to DCEE): ideal (default) or "
+                            "hydraulic[:tau=S,dead=S,rate=NM_PER_S]")
 
     sw = sub.add_parser("sweep", help="a Monte Carlo campaign from a TOML file")
     sw.add_argument("campaign", metavar="CAMPAIGN.toml")
@@ -317,7 +320,9 @@ def _cmd_bench(args, argv) -> int:
         os.execve(sys.executable, [sys.executable, "-m", "dcee_abs.cli", *argv],
                   {**os.environ, **pinned})
     from .experiments.bench import main as bench_main
-    return bench_main(as_json=args.json)
+    from .vehicle.actuator import parse_actuator
+    parse_actuator(args.actuator)           # (a mistake named before the long run)
+    return bench_main(as_json=args.json, actuator=args.actuator)
 
 
 def _cmd_certify(args) -> int:

@@ -54,3 +54,15 @@ def test_dcee_dry_to_wet_within_five_percent(road):
 def test_dcee_speed_sweep_never_locks(mph):
     m = _run("dry", v0=mph * MPH).metrics
     assert m.stopped and m.wheel_lock_s == 0.0
+
+
+def test_dcee_told_the_hydraulic_preset_brakes_dry_within_ten_percent():
+    """The brake's lag in the prediction (``brake_horizon``): with one period DCEE
+    stopped at 1.22 of the bound on dry (two seeds, 0.9.4), every candidate looking
+    alike one period after a command that had barely moved the brake."""
+    m = simulate(make_controller("dcee"), "dry", 20.0, seed=0, actuator="hydraulic").metrics
+    assert m.stopped and m.wheel_lock_longest_s <= 0.1
+    assert m.distance_ratio <= 1.10
+    off = simulate(make_controller("dcee", brake_horizon=False), "dry", 20.0, seed=0,
+                   actuator="hydraulic").metrics
+    assert off.distance_ratio > m.distance_ratio + 0.03

@@ -226,6 +226,69 @@ def test_the_horizon_grows_where_one_step_moves_the_slip_past_the_peak(U, curve,
     assert _ready(horizon_fraction=0.0)._horizon(Post) == 1      # the paper's one period
 
 
+@pytest.mark.parametrize("actuator,kw,periods",
+                         [("hydraulic", {}, 12),                  # 2 ms dead + 10 ms lag
+                          ("hydraulic:tau=0.02,dead=0.0035", {}, 24),
+                          ("hydraulic", {"brake_horizon": False}, 1),
+                          ("hydraulic", {"model_actuator": False}, 1),   # not told
+                          ("ideal", {}, 1),
+                          ("hydraulic", {"horizon_fraction": 0.0}, 12)])
+def test_a_told_lagging_brake_holds_each_candidate_through_its_lag(actuator, kw, periods):
+    """At 20 m/s on dry the slip rule gives one period; a told brake's dead time and
+    time constant, in periods, rounded up, are the least."""
+    c = DCEEController(particles=200, **kw)
+    c.reset(ControlContext(VEH, 1e-3, VEH.brake_torque_max, np.random.default_rng(0),
+                           actuator=actuator))
+
+    class Post:
+        mean = np.array([20.0, 20.0 / VEH.R, 20.0 / VEH.R, *DRY.coefficients])
+    assert c._horizon(Post) == periods
+
+
+def test_paper_settings_keep_one_period_with_a_lagging_brake():
+    from dcee_abs.control.dcee import PAPER_SETTINGS
+    c = DCEEController(particles=200, **PAPER_SETTINGS)
+    c.reset(ControlContext(VEH, 1e-3, VEH.brake_torque_max, np.random.default_rng(0),
+                           actuator="hydraulic"))
+
+    class Post:
+        mean = np.array([20.0, 20.0 / VEH.R, 20.0 / VEH.R, *DRY.coefficients])
+    assert c._horizon(Post) == 1
+
+
+@pytest.mark.parametrize("U,periods", [(5.0, 12), (4.0, 1), (1.0, 2)])
+def test_below_15_kmh_the_brake_lag_no_longer_extends_the_horizon(U, periods):
+    """(the slip rule alone there: dry, 1 period at 4 m/s, 2 at 1 m/s)"""
+    c = DCEEController(particles=200)
+    c.reset(ControlContext(VEH, 1e-3, VEH.brake_torque_max, np.random.default_rng(0),
+                           actuator="hydraulic"))
+
+    class Post:
+        mean = np.array([U, U / VEH.R, U / VEH.R, *DRY.coefficients])
+    assert c._horizon(Post) == periods
+
+
+def test_the_extra_interval_is_the_period_by_period_prediction_to_within_two_percent():
+    """Periods after the first as one interval, with the model's sub-step rule: on the
+    paper's dry curve at 20 m/s, forces within 2 % of the peak force of the
+    period-by-period prediction over 12 periods; none at all is the same to the bit."""
+    from dcee_abs.estimation import DoubleCornerModel
+    model = DoubleCornerModel(VEH)
+    rng = np.random.default_rng(0)
+    k = rng.uniform(0.0, 0.2, 40)
+    sub = np.column_stack([np.full(40, 20.0), 20.0 * (1 - k) / VEH.R, np.full(40, 20.0 / VEH.R),
+                           np.tile(DRY.coefficients, (40, 1))])
+    u = np.linspace(600.0, 2400.0, 7)
+    F, F_star = model.predicted_force_and_peak(sub, u, periods=12)
+    G, G_star = model.predicted_force_and_peak(sub, u, periods=1, extra=11)
+    assert np.max(np.abs(F - G)) < 0.02 * np.max(F_star)
+    assert not np.array_equal(F, G)                 # (it is another integration)
+    H, _ = model.predicted_force_and_peak(sub, u, periods=3, extra=0)
+    assert np.array_equal(H, model.predicted_force_and_peak(sub, u, periods=3)[0])
+    with pytest.raises(ValueError, match="extra"):
+        model.predicted_force_and_peak(sub, u, extra=-1)
+
+
 @pytest.mark.parametrize("kw,needle", [({"horizon_fraction": -1.0}, "horizon_fraction"),
                                        ({"horizon_fraction": float("inf")}, "horizon_fraction"),
                                        ({"horizon_max": 0}, "horizon_max"),

@@ -67,7 +67,12 @@ DEFAULT_HORIZON = (0.25, 10)
 #: guard and no wide prior (``dcee-abs reproduce`` runs it so).  The defaults add
 #: both since 0.9.0 (``docs/robustness.md``: off the paper's roads the paper's
 #: controller held wheels locked for seconds).
-PAPER_SETTINGS = {"guard": False, "wide_prior": False, "horizon_fraction": 0.0}
+PAPER_SETTINGS = {"guard": False, "wide_prior": False, "horizon_fraction": 0.0,
+                  "brake_horizon": False}
+#: Speed above which the told brake's lag extends the prediction horizon [m/s] (15 km/h;
+#: below it the wheel's time constant is so short that predicting 12 ms took most of
+#: the 1 ms budget, and the stop has less than a metre to go on dry).
+BRAKE_HORIZON_SPEED = 15.0 / 3.6
 #: Time the filter must have been lost before the guard brakes on its own [s].
 LOST_FALLBACK_TIME = 0.2
 #: Measured rear slip past which the four-wheel rear torque is released [-].
@@ -193,6 +198,19 @@ class DCEEController:
         curve (peak slip 0.15) the horizon grows only below 1.6 m/s.
     horizon_max : int
         Most periods of that horizon (default 10) [-].
+    brake_horizon : bool
+        With a lagging brake DCEE is told of (``model_actuator``), each candidate is
+        held at least ``ceil((dead + tau) / dt)`` periods, the brake's dead time and
+        one time constant: the time a command takes to show in the wheel (12 periods
+        for the hydraulic preset; none for the ideal brake) (default on; 0.9.6).  The
+        periods this adds beyond ``horizon_fraction``'s are integrated as one interval
+        with the model's sub-step rule (``ceil(interval / tau)``), not period by
+        period (at 2000 particles the step's p99 was 1.5 ms period by period), and
+        only above :data:`BRAKE_HORIZON_SPEED` (15 km/h).
+        With one period a candidate's torque had barely moved when its force was
+        predicted, so every candidate looked alike: with the hydraulic preset on dry
+        DCEE stopped at 1.217 of the bound (mean of two seeds), with this horizon at
+        1.062 (``docs/reliability.md``).  Off in :data:`PAPER_SETTINGS`.
     rear_friction_share : float
         With all four brakes (``ControlContext.brakes == "all"``): the rear
         axle's torque is this share of the front's, times the ratio of the axle
@@ -226,7 +244,7 @@ class DCEEController:
                  guard: LockGuard | bool | None = True,
                  fault_handling: FaultHandler | bool = True, gate: float | None = 6.0,
                  rear_friction_share: float = 1.0, horizon_fraction: float = DEFAULT_HORIZON[0],
-                 horizon_max: int = DEFAULT_HORIZON[1]) -> None:
+                 horizon_max: int = DEFAULT_HORIZON[1], brake_horizon: bool = True) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
             raise ValueError(f"actions {actions!r} must be two or more finite increments")
@@ -282,6 +300,7 @@ class DCEEController:
             raise ValueError(f"horizon_max {horizon_max!r} must be an integer >= 1")
         self.horizon_fraction = float(horizon_fraction)
         self.horizon_max = int(horizon_max)
+        self.brake_horizon = bool(brake_horizon)
         self._largest_step = float(np.max(np.abs(actions)))
         self.filter: RegularizedParticleFilter | None = None
         self._resampler = StratifiedResampler()
@@ -296,6 +315,7 @@ class DCEEController:
                 f"step_ratio={self.step_ratio:g} below {self.step_ratio_below:g} m/s, "
                 + (f"horizon {self.horizon_fraction:g} of the peak slip (at most "
                    f"{self.horizon_max} periods)" if self.horizon_fraction else "one period")
+                + (", at least the told brake's lag" if self.brake_horizon else "")
                 + ("" if self.prior is None else f", prior {self.prior}")
                 + (", when lost the world box (front brakes only)" if self._wide_default else
                    ", no wide prior" if self.wide_prior is None else
@@ -351,6 +371,10 @@ class DCEEController:
             self._brake.reset(context.dt, context.u_max)
             dead = getattr(self._brake, "dead", 0.0)
             self._arrival = int(np.ceil(dead / context.dt - 1e-9)) + 1   # periods to arrive
+        # (the periods a command takes to show in the wheel: dead time and one lag)
+        lag = (getattr(self._brake, "dead", 0.0) + getattr(self._brake, "tau", 0.0)
+               if self._brake is not None and self.brake_horizon else 0.0)
+        self._brake_periods = int(np.ceil(lag / context.dt - 1e-9))
         self._applied = 0.0                  # the torque the wheel got, as far as it knows
         self._u = 0.0
         self._four = context.brakes == "all"
@@ -397,8 +421,10 @@ class DCEEController:
                     else self._brake_rear.preview(self._u_rear, self._arrival))
         else:
             rear = 0.0
+        fine = self._slip_horizon(post)       # (the told brake's lag beyond it: one interval)
+        lag = self._brake_periods if post.mean[COL["U"]] > BRAKE_HORIZON_SPEED else 0
         F_bar, F_star_bar, P = self.evaluate(sub, u if brake is None else self._arriving(u),
-                                             rear, self._horizon(post))
+                                             rear, fine, max(lag - fine, 0))
         gap = F_bar - F_star_bar
         J = gap * gap + P if self.cost == "squared" else np.abs(gap) + P
         a = int(np.argmin(J))
@@ -480,7 +506,13 @@ class DCEEController:
 
     def _horizon(self, post) -> int:
         """Periods each candidate torque is held for in the prediction
-        (``horizon_fraction``), from the posterior mean."""
+        (``horizon_fraction``, from the posterior mean; at least the told brake's lag,
+        ``brake_horizon``, above :data:`BRAKE_HORIZON_SPEED`)."""
+        lag = self._brake_periods if post.mean[COL["U"]] > BRAKE_HORIZON_SPEED else 0
+        return max(self._slip_horizon(post), lag)
+
+    def _slip_horizon(self, post) -> int:
+        """The periods of ``horizon_fraction`` alone (each predicted period by period)."""
         if self.horizon_fraction == 0.0:
             return 1
         mean = post.mean
@@ -499,7 +531,8 @@ class DCEEController:
         collapsed = (f.dFx_f < 0.0) & (np.abs(f.Fx_f) < 0.5 * sub[:, COL["D"]] * f.Fz_f)
         return bool(np.mean(collapsed) >= 0.5)
 
-    def evaluate(self, sub: np.ndarray, u: np.ndarray, u_rear: float = 0.0, periods: int = 1):
+    def evaluate(self, sub: np.ndarray, u: np.ndarray, u_rear: float = 0.0, periods: int = 1,
+                 extra: int = 0):
         """``F_bar``, ``F*_bar`` [N] and ``P`` [N^2] of each candidate torque.
 
         Parameters
@@ -513,12 +546,15 @@ class DCEEController:
         periods : int
             Periods each torque is held for before the force is predicted (1: the
             paper's one period, eq. 23).
+        extra : int
+            Further periods held, integrated as one interval (the told brake's lag
+            beyond ``periods``; :meth:`DoubleCornerModel.predicted_force_and_peak`).
 
         Returns
         -------
         tuple of three ndarray (A,)
         """
-        F, F_star = self.filter.model.predicted_force_and_peak(sub, u, u_rear, periods)
+        F, F_star = self.filter.model.predicted_force_and_peak(sub, u, u_rear, periods, extra)
         out = np.empty((3, F.shape[0]))
         kernels.dual_terms(F, F_star, self.sigma_f, out)
         return out[0], out[1], out[2]

@@ -249,10 +249,13 @@ def predict(values, u, ur, p, substeps, max_substeps, out):
 
 
 @njit(**KERNEL)
-def predicted_force_and_peak(values, u, ur, p, substeps, max_substeps, periods, F, F_star):
+def predicted_force_and_peak(values, u, ur, p, substeps, max_substeps, periods, F, F_star,
+                             extra=0):
     """Each of ``M`` particles predicted ``periods`` periods under each of ``A`` front
-    torques held (and the rear torque ``ur``); the front force and peak of each at the
-    end, action-major into ``F``, ``F_star`` ``(A M,)``."""
+    torques held (and the rear torque ``ur``), then ``extra`` periods more as one
+    interval (its sub-steps by :func:`substep_count`'s rule over the interval, at most
+    ``max_substeps`` per period); the front force and peak of each at the end,
+    action-major into ``F``, ``F_star`` ``(A M,)``."""
     A, M = u.size, values.shape[0]
     U, wf, wr, B, C, D, E = columns(values, A)        # action-major copies of the M particles
     u_all = np.empty(A * M)
@@ -260,6 +263,10 @@ def predicted_force_and_peak(values, u, ur, p, substeps, max_substeps, periods, 
         u_all[a * M:(a + 1) * M] = u[a]
     for _ in range(periods):
         advance(U, wf, wr, B, C, D, E, u_all, ur, p, substeps, max_substeps)
+    if extra > 0:
+        q = p.copy()
+        q[K_DT] = p[K_DT] * extra
+        advance(U, wf, wr, B, C, D, E, u_all, ur, q, substeps, max_substeps * extra)
     front_force_and_peak(U, wf, wr, B, C, D, E, p, F, F_star)
 
 

@@ -189,7 +189,8 @@ class DoubleCornerModel:
         return F, F_star
 
     def predicted_force_and_peak(self, values: np.ndarray, torques, u_rear: float = 0.0,
-                                 periods: int = 1) -> tuple[np.ndarray, np.ndarray]:
+                                 periods: int = 1, extra: int = 0
+                                 ) -> tuple[np.ndarray, np.ndarray]:
         """Front force and peak [N] of each particle ``periods`` periods ahead under each
         torque held.
 
@@ -207,6 +208,11 @@ class DoubleCornerModel:
             Brake torque per rear wheel over the period [N m] (0: front-only).
         periods : int
             Control periods each torque is held for (1: eq. 23's one period).
+        extra : int
+            Further periods the torque is held, integrated as one interval with the
+            model's own sub-step rule (``ceil(interval / tau)`` of the wheel mode)
+            instead of period by period: cheaper, for a horizon that only has to
+            reach past a brake's lag (0: none).
 
         Returns
         -------
@@ -216,10 +222,12 @@ class DoubleCornerModel:
         """
         if int(periods) != periods or periods < 1:
             raise ValueError(f"periods={periods!r} must be an integer >= 1")
+        if int(extra) != extra or extra < 0:
+            raise ValueError(f"extra={extra!r} must be an integer >= 0")
         values = np.ascontiguousarray(values, dtype=float)
         torques = np.ascontiguousarray(torques, dtype=float).reshape(-1)
         A, M = torques.size, values.shape[0]
         F, F_star = np.empty(A * M), np.empty(A * M)
         kernels.predicted_force_and_peak(values, torques, float(u_rear), self._p, self.substeps,
-                                         self.max_substeps, int(periods), F, F_star)
+                                         self.max_substeps, int(periods), F, F_star, int(extra))
         return F.reshape(A, M), F_star.reshape(A, M)

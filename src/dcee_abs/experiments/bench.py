@@ -33,12 +33,15 @@ WARMUP_STEPS = 50
 PARTICLES = (250, 500, 1000, 2000, 4000)
 
 
-def controller_step_times(particles: int, v0: float = 20.0, seed: int = 0) -> dict:
-    """Step-time figures of DCEE at ``particles`` over one closed-loop dry stop [us]."""
+def controller_step_times(particles: int, v0: float = 20.0, seed: int = 0,
+                          actuator: str = "ideal") -> dict:
+    """Step-time figures of DCEE at ``particles`` over one closed-loop dry stop [us],
+    with the brake ``actuator`` (told to DCEE, its default)."""
     from .. import simulate
     from ..control.dcee import DCEEController
-    simulate(DCEEController(particles=particles), "dry", min(v0, 5.0), seed=seed + 1)
-    r = simulate(DCEEController(particles=particles), "dry", v0, seed=seed)
+    simulate(DCEEController(particles=particles), "dry", min(v0, 5.0), seed=seed + 1,
+             actuator=actuator)
+    r = simulate(DCEEController(particles=particles), "dry", v0, seed=seed, actuator=actuator)
     us = r.step_us[WARMUP_STEPS:]
     return {"particles": particles, "steps": int(us.size), "median_us": float(np.median(us)),
             "p99_us": float(np.percentile(us, 99)), "max_us": float(us.max()),
@@ -104,15 +107,18 @@ def machine() -> dict:
             "system": platform.platform()}
 
 
-def run_bench(particles=PARTICLES, log=lambda msg: print(msg, file=sys.stderr)) -> dict:
+def run_bench(particles=PARTICLES, log=lambda msg: print(msg, file=sys.stderr),
+              actuator: str = "ideal") -> dict:
     from ..control.dcee import DCEEController
+    from ..vehicle.actuator import parse_actuator
     default = DCEEController().particles
     counts = sorted(set(particles) | {default})
-    out = {"machine": machine(), "threads": 1, "default_particles": default, "controller": []}
+    out = {"machine": machine(), "threads": 1, "default_particles": default, "controller": [],
+           "actuator": parse_actuator(actuator).describe()}
     out["reference_us_before"] = reference_us()
     for n in counts:
         log(f"bench: DCEE at {n} particles ...")
-        out["controller"].append(controller_step_times(n))
+        out["controller"].append(controller_step_times(n, actuator=actuator))
     out["reference_us_after"] = reference_us()
     log("bench: plant ...")
     out["plant_sim_s_per_wall_s"] = plant_speed()
@@ -134,8 +140,8 @@ def format_bench(b: dict) -> str:
     return "\n".join([
         f"machine: {m['system']}, {m.get('cpu', '?')} ({m.get('simd', '?')}), {m['cpus']} cpus, "
         f"Python {m['python']}, numpy {m['numpy']}, numba {m.get('numba', '?')}; one thread",
-        "", "DCEE controller step (filter included), 20 m/s dry stop, after a warm-up stop and "
-        "50 steps:", "",
+        "", "DCEE controller step (filter included), 20 m/s dry stop, brake "
+        f"{b.get('actuator', 'ideal')}, after a warm-up stop and 50 steps:", "",
         table(["particles", "median us", "p99 us", "max us", "% over 1 ms", "steps"], rows), "",
         f"machine speed check (28 000 numpy normal draws, before / after the controller runs): "
         f"{b.get('reference_us_before', float('nan')):.0f} / "
@@ -147,7 +153,7 @@ def format_bench(b: dict) -> str:
         f"peak memory: {b['peak_rss_mb']:.0f} MB"])
 
 
-def main(as_json: bool = False) -> int:
-    b = run_bench()
+def main(as_json: bool = False, actuator: str = "ideal") -> int:
+    b = run_bench(actuator=actuator)
     print(json.dumps(b) if as_json else format_bench(b))
     return 0
