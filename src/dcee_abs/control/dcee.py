@@ -422,7 +422,7 @@ class DCEEController:
         else:
             rear = 0.0
         fine = self._slip_horizon(post)       # (the told brake's lag beyond it: one interval)
-        lag = self._brake_periods if post.mean[COL["U"]] > BRAKE_HORIZON_SPEED else 0
+        lag = self._lag_periods(post)
         F_bar, F_star_bar, P = self.evaluate(sub, u if brake is None else self._arriving(u),
                                              rear, fine, max(lag - fine, 0))
         gap = F_bar - F_star_bar
@@ -508,8 +508,11 @@ class DCEEController:
         """Periods each candidate torque is held for in the prediction
         (``horizon_fraction``, from the posterior mean; at least the told brake's lag,
         ``brake_horizon``, above :data:`BRAKE_HORIZON_SPEED`)."""
-        lag = self._brake_periods if post.mean[COL["U"]] > BRAKE_HORIZON_SPEED else 0
-        return max(self._slip_horizon(post), lag)
+        return max(self._slip_horizon(post), self._lag_periods(post))
+
+    def _lag_periods(self, post) -> int:
+        """The told brake's lag in periods, above :data:`BRAKE_HORIZON_SPEED` (else 0)."""
+        return self._brake_periods if post.mean[COL["U"]] > BRAKE_HORIZON_SPEED else 0
 
     def _slip_horizon(self, post) -> int:
         """The periods of ``horizon_fraction`` alone (each predicted period by period)."""
