@@ -30,7 +30,7 @@ from .common import labelled_controller, run_parallel, study_parser, table, writ
 FAULTS = ("bias:U:+10%@0", "bias:omega_f:+10%@0", "bias:omega_r:+10%@0", "stuck:omega_f@0.3",
           "stuck:U@0.3", "dropout:all@0.3+0.05", "dropout:all@0.3", "spike:omega_f:10sigma@0.4",
           "noise:all:x10@0", "zero:omega_r@0.3", "zero:omega_f@0.3", "nan:U@0.3+0.2")
-CONTROLLERS = ("oracle", "csp", "bisection", "dcee", "dcee-untold", "dcee-fh")
+CONTROLLERS = ("oracle", "csp", "bisection", "rule", "dcee", "dcee-untold", "dcee-fh")
 #: The case of a car without a body-speed sensor (production cars, SPEC 12).
 NO_BODY_SPEED = "no body-speed sensor"
 #: The case of toothed wheel-speed sensors (48 teeth) instead of the Gaussian ones.
