@@ -371,10 +371,11 @@ class DCEEController:
             self._brake.reset(context.dt, context.u_max)
             dead = getattr(self._brake, "dead", 0.0)
             self._arrival = int(np.ceil(dead / context.dt - 1e-9)) + 1   # periods to arrive
-        # (the periods a command takes to show in the wheel: dead time and one lag)
-        lag = (getattr(self._brake, "dead", 0.0) + getattr(self._brake, "tau", 0.0)
-               if self._brake is not None and self.brake_horizon else 0.0)
-        self._brake_periods = int(np.ceil(lag / context.dt - 1e-9))
+            # (the periods a command takes to show in the wheel: dead time and one lag)
+            lag = dead + getattr(self._brake, "tau", 0.0) if self.brake_horizon else 0.0
+            self._brake_periods = int(np.ceil(lag / context.dt - 1e-9))
+        else:
+            self._brake_periods = 0
         self._applied = 0.0                  # the torque the wheel got, as far as it knows
         self._u = 0.0
         self._four = context.brakes == "all"

@@ -115,9 +115,9 @@ class PhaseLogic:
         w[-1] = omega if math.isfinite(omega) else w[-2]
         return float(self._slope @ w)
 
-    def _enter(self, phase: int) -> None:
+    def _enter(self, phase: int, remember: bool = True) -> None:
         s = self.s
-        if phase == RELEASE and self.phase != HOLD_ACC:
+        if phase == RELEASE and self.phase != HOLD_ACC and (remember or self.memory == 0.0):
             self.memory = self.applied()         # (the torque that took the wheel past its peak)
         if phase in (HOLD, HOLD_ACC) and self.brake is not None:
             # a hold keeps the pressure where the brake has it (this period's move kept)
@@ -150,11 +150,9 @@ class PhaseLogic:
         self._since += dt
         if p in (BUILD, BOOST, HOLD_BOOST, STEP) and slip > s.slip_lock \
                 and speed > LOCK_WATCH_SPEED:
-            # sliding in without a sharp deceleration: release, but remember the torque
-            # of the last cycle (this one is far past the peak), if there was one
-            memory = self.memory
-            self._enter(RELEASE)
-            self.memory = memory or self.memory
+            # sliding in without a sharp deceleration: release, but keep the torque of
+            # the last cycle (this one is far past the peak), if there was one
+            self._enter(RELEASE, remember=False)
             p = RELEASE
         if p == BUILD:
             self.u += s.build_rate * dt
