@@ -73,6 +73,7 @@ def test_parquet_time_series(tmp_path, capsys):
     (["--no-fault-handling"], "the oracle controller has no fault handling"),
     (["--prior", "mixed"], "--prior is a DCEE setting"),
     (["--controller", "csp", "--guard"], "--guard is a DCEE setting"),
+    (["--controller", "csp", "--no-low-friction-prior"], "--low-friction-prior is a DCEE setting"),
 ])
 def test_bad_input_one_line_exit_2(argv, needle, capsys):
     assert main(["run", *argv]) == 2
@@ -83,6 +84,13 @@ def test_bad_input_one_line_exit_2(argv, needle, capsys):
 def test_run_dcee_with_the_mixed_prior_and_the_guard(capsys):
     assert main(["run", "--speed", "5", "--controller", "dcee", "--particles", "300",
                  "--prior", "mixed", "--guard", "--json"]) == 0
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["stopped"] and obj["wheel_lock_longest_s"] <= 0.1
+
+
+def test_run_dcee_without_the_low_friction_prior(capsys):
+    assert main(["run", "--speed", "5", "--controller", "dcee", "--particles", "300",
+                 "--surface", "snow", "--no-low-friction-prior", "--json"]) == 0
     obj = json.loads(capsys.readouterr().out)
     assert obj["stopped"] and obj["wheel_lock_longest_s"] <= 0.1
 

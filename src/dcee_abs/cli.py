@@ -215,16 +215,21 @@ def _build_parser() -> argparse.ArgumentParser:
                     help="particles drawn for predicted observations (default 40)")
     dc.add_argument("--sigma-f", type=_positive_float("sigma-f"), default=None,
                     help="hypothetical force measurement std [N] (default 250)")
-    dc.add_argument("--prior", choices=("paper", "mixed", "world"), default=None,
-                    help="the filter's prior: the paper's (default), mixed (a fifth of the "
-                         "particles from SPEC 11's world) or the world box (docs/robustness.md)")
+    dc.add_argument("--prior", choices=("paper", "mixed", "world", "low-friction"), default=None,
+                    help="the filter's first prior: the paper's (default), mixed (a fifth of "
+                         "the particles from SPEC 11's world), the world box "
+                         "(docs/robustness.md) or the low-friction prior from the start")
     dc.add_argument("--guard", action=argparse.BooleanOptionalAction, default=None,
-                    help="the lock guard between DCEE and the brake (default: on; "
-                         "--no-guard --no-wide-prior is the paper's controller)")
+                    help="the lock guard between DCEE and the brake (default: on)")
     dc.add_argument("--wide-prior", action=argparse.BooleanOptionalAction, default=None,
                     help="take SPEC 11's world box as prior when the filter is lost or "
                          "the guard saw a peak outside the prior (default: on with the "
                          "front brakes only)")
+    dc.add_argument("--low-friction-prior", action=argparse.BooleanOptionalAction,
+                    default=None,
+                    help="take the low-friction prior (B up to 60 at low D) once the "
+                         "filter's estimate of D has been below 0.45 for 0.1 s (default: on "
+                         "with the front brakes only; docs/tyres.md)")
     return parser
 
 
@@ -434,7 +439,7 @@ def _cmd_reproduce(args) -> int:
 def _controller_settings(args) -> dict:
     dcee_only = {"cost": args.cost, "actions": args.actions, "M": args.M,
                  "sigma_f": args.sigma_f, "prior": args.prior, "guard": args.guard,
-                 "wide_prior": args.wide_prior}
+                 "wide_prior": args.wide_prior, "low_friction_prior": args.low_friction_prior}
     handling = {}
     if args.no_fault_handling:
         if args.controller not in ("dcee", "csp", "bisection"):

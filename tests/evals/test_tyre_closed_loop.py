@@ -22,17 +22,18 @@ def test_every_controller_stops_without_lock(controller, scale):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the loaded front tyre's B is about 51 at LMUX 0.25, "
-                   "beyond the prior's 21 (issue 14; docs/tyres.md)")
 def test_dcee_on_the_low_grip_tyre_within_five_percent():
+    # the loaded front tyre's B is about 51 at LMUX 0.25, beyond the first prior's 21:
+    # the low-friction prior (taken at low grip) reaches it (docs/tyres.md)
     r = simulate(make_controller("dcee"), f"tir:{TIR}*0.25", 20.0, seed=0)
     assert r.metrics.wheel_lock_s == 0.0 and r.metrics.distance_ratio < 1.05
+    assert r["est_diag_low_friction"][-1] == 1.0
 
 
 @pytest.mark.slow
 def test_a_prior_reaching_the_stiff_tyre_brings_dcee_within_five_percent():
     from dcee_abs.control.dcee import DCEEController
     from dcee_abs.estimation import UniformPrior
-    r = simulate(DCEEController(prior=UniformPrior(B=(4.0, 60.0))), f"tir:{TIR}*0.25", 20.0,
-                 seed=0)
+    r = simulate(DCEEController(prior=UniformPrior(B=(4.0, 60.0)), low_friction_prior=False),
+                 f"tir:{TIR}*0.25", 20.0, seed=0)
     assert r.metrics.wheel_lock_s == 0.0 and r.metrics.distance_ratio < 1.05

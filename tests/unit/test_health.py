@@ -42,8 +42,8 @@ def test_a_lost_filter_looks_again_in_the_wide_prior(road, widens):
 
 
 def test_without_a_wide_prior_the_monitor_only_watches():
-    a = simulate(DCEEController(particles=300, wide_prior=False), "12,1.5,0.1,0.5", 8.0,
-                 seed=1, t_max=1.0)
+    a = simulate(DCEEController(particles=300, wide_prior=False, low_friction_prior=False),
+                 "12,1.5,0.1,0.5", 8.0, seed=1, t_max=1.0)
     assert np.all(a["est_diag_widened"] == 0.0)
     assert np.all(a["est_D"] >= 0.2 - 1e-12)
 

@@ -37,7 +37,8 @@ from ..estimation import (DoubleCornerModel, GaussianKernelRegulariser, Regulari
 from ..errors import InputError
 from ..estimation.model import check_substep_settings
 from ..estimation.particles import COL
-from ..estimation.prior import PRIORS, WORLD_PRIOR, MixturePrior, named_prior
+from ..estimation.prior import (LOW_FRICTION_PRIOR, PRIORS, WORLD_PRIOR, MixturePrior,
+                                named_prior)
 from ..estimation.rpf import check_particle_count
 from ..paper import DCEE_M, DCEE_SIGMA_F
 from ..road._kernels import slip
@@ -68,7 +69,7 @@ DEFAULT_HORIZON = (0.25, 10)
 #: both since 0.9.0 (``docs/robustness.md``: off the paper's roads the paper's
 #: controller held wheels locked for seconds).
 PAPER_SETTINGS = {"guard": False, "wide_prior": False, "horizon_fraction": 0.0,
-                  "brake_horizon": False}
+                  "brake_horizon": False, "low_friction_prior": False}
 #: Speed above which the told brake's lag extends the prediction horizon [m/s] (15 km/h;
 #: below it the wheel's time constant is so short that predicting 12 ms took most of
 #: the 1 ms budget, and the stop has less than a metre to go on dry).
@@ -150,6 +151,17 @@ class DCEEController:
         guard's ``guard_lessons``) widens it too; a short release does not
         (0.9.0: on wet and snow such a release, from DCEE's first overshoot,
         widened it and cost up to 1 %).
+    low_friction_prior : UniformPrior, MixturePrior, bool or None
+        The filter's prior once its estimate has shown low friction (``E[D]``
+        under 0.45 for 0.1 s; see
+        :class:`~dcee_abs.estimation.RegularizedParticleFilter`).  None (the
+        default since 0.9.7):
+        :data:`~dcee_abs.estimation.prior.LOW_FRICTION_PRIOR` (B up to 60 at low
+        D) with the front brakes only, as the wide prior (not measured with
+        four); True: that prior with any brakes; a prior: that one; False: off
+        (the paper's controller, :data:`PAPER_SETTINGS`).  Measured in
+        ``docs/tyres.md``: on the sedan tyre at a quarter of its grip the
+        loaded tyre's B is about 51, beyond the paper's 21.
     model_actuator : bool
         Predict through the brake the controller is told of
         (``ControlContext.actuator``; default on, as an ECU knows its brake):
@@ -240,6 +252,7 @@ class DCEEController:
                  step_ratio_below: float = 1.0,
                  prior: UniformPrior | MixturePrior | str | None = None,
                  wide_prior: UniformPrior | MixturePrior | bool | None = None,
+                 low_friction_prior: UniformPrior | MixturePrior | bool | None = None,
                  model_actuator: bool = True,
                  guard: LockGuard | bool | None = True,
                  fault_handling: FaultHandler | bool = True, gate: float | None = 6.0,
@@ -281,6 +294,13 @@ class DCEEController:
             raise ValueError(f"wide_prior {wide_prior!r} must be a UniformPrior, a MixturePrior, "
                              "True, False or None")
         self.wide_prior = wide_prior or None
+        self._low_default = low_friction_prior is None   # on with the front brakes only
+        if low_friction_prior is True or low_friction_prior is None:
+            low_friction_prior = LOW_FRICTION_PRIOR
+        if low_friction_prior is not False and not isinstance(low_friction_prior, PRIORS):
+            raise ValueError(f"low_friction_prior {low_friction_prior!r} must be a UniformPrior, "
+                             "a MixturePrior, True, False or None")
+        self.low_friction_prior = low_friction_prior or None
         self.model_actuator = bool(model_actuator)
         if guard is True:                 # (told of the brake as DCEE is)
             guard = LockGuard(model_actuator=self.model_actuator)
@@ -320,6 +340,9 @@ class DCEEController:
                 + (", when lost the world box (front brakes only)" if self._wide_default else
                    ", no wide prior" if self.wide_prior is None else
                    f", when lost {self.wide_prior}")
+                + ("" if self.low_friction_prior is None else
+                   ", at low friction the low-friction prior"
+                   + (" (front brakes only)" if self._low_default else ""))
                 + (", guard off" if self.guard is None else f", guard {self.guard.slip_release:g}")
                 + (", fault handling off" if self.faults is None else "")
                 + (", no gate" if self.gate is None else f", gate {self.gate:g} sigma"))
@@ -355,6 +378,8 @@ class DCEEController:
             trigger=self.trigger if self.retrogressive else None, prior=self.prior,
             wide_prior=(WORLD_PRIOR if context.brakes != "all" else None)
             if self._wide_default else self.wide_prior, gate=self.gate,
+            low_friction_prior=None if self._low_default and context.brakes == "all"
+            else self.low_friction_prior,
             regulariser=GaussianKernelRegulariser(floor=self.roughening,
                                                   relative_floor=self.relative_roughening)
             if self.roughening or self.relative_roughening else None)

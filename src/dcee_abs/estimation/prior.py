@@ -156,11 +156,53 @@ class MixturePrior:
 #: step (``DCEEController(prior=MIXED_PRIOR)``; measured in ``docs/robustness.md``).
 MIXED_PRIOR = MixturePrior((UniformPrior(), WORLD_PRIOR), (0.8, 0.2))
 
+def flat_union(*parts: UniformPrior) -> MixturePrior:
+    """A prior uniform over the union of boxes that do not overlap.
+
+    Each box is drawn with a probability in proportion to its volume, so the
+    density is the same everywhere in the union: a move from one box into
+    another costs nothing in its acceptance.
+
+    Parameters
+    ----------
+    *parts : UniformPrior
+        Boxes in ``[B, C, D, E]`` [-] that share no volume (faces may touch);
+        the first one's ``state_halfwidth`` is used.
+
+    Raises
+    ------
+    ValueError
+        When two boxes overlap (their union would not be flat).
+    """
+    boxes = [p._box for p in parts]
+    for i in range(len(boxes)):
+        for j in range(i + 1, len(boxes)):
+            (lo_i, hi_i), (lo_j, hi_j) = boxes[i], boxes[j]
+            if np.all(np.minimum(hi_i, hi_j) > np.maximum(lo_i, lo_j)):
+                raise ValueError(f"boxes {parts[i]} and {parts[j]} overlap: "
+                                 "their union would not be flat")
+    volumes = np.array([float(np.prod(hi - lo)) for lo, hi in boxes])
+    return MixturePrior(tuple(parts), tuple(float(v) for v in volumes / volumes.sum()))
+
+
+#: The paper's box and, joined to it at the same density, low friction with any
+#: stiffness: ``D`` from 0.05 to 0.45 with ``B`` up to 60 (above the paper's 21)
+#: and ``D`` below the paper's 0.2 at the paper's ``B``.  A tyre's slip stiffness
+#: does not fall with the road's grip, so on a slippery road ``B = K / (C D)``
+#: is large: the sedan tyre of ``docs/tyres.md`` at a quarter of its grip has
+#: ``B`` of about 51.  The filter takes it once its own estimate has shown low
+#: friction (:class:`~dcee_abs.estimation.RegularizedParticleFilter`'s
+#: ``low_friction_prior``); from the first step it would cost the paper's roads
+#: (``docs/tyres.md``).
+LOW_FRICTION_PRIOR = flat_union(UniformPrior(), UniformPrior(B=(21.0, 60.0), D=(0.05, 0.45)),
+                                UniformPrior(D=(0.05, 0.2)))
+
 #: The priors the filter takes.
 PRIORS = (UniformPrior, MixturePrior)
 
 #: Priors by name, for the command line and campaign files (``--prior``, ``prior = "mixed"``).
-NAMED_PRIORS = {"paper": UniformPrior(), "world": WORLD_PRIOR, "mixed": MIXED_PRIOR}
+NAMED_PRIORS = {"paper": UniformPrior(), "world": WORLD_PRIOR, "mixed": MIXED_PRIOR,
+                "low-friction": LOW_FRICTION_PRIOR}
 
 
 def named_prior(prior):

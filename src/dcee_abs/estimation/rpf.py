@@ -165,6 +165,19 @@ class RegularizedParticleFilter:
         first prior, and the filter looks for it where the world is
         (:data:`~dcee_abs.estimation.prior.WORLD_PRIOR`).  None (default): the
         monitor only watches.  Diagnostic ``widened`` (0/1).
+    low_friction_prior : UniformPrior or MixturePrior, optional
+        A prior reaching low friction at any stiffness
+        (:data:`~dcee_abs.estimation.prior.LOW_FRICTION_PRIOR`), taken once the
+        filter's own estimate of ``D`` has stayed below ``low_friction_D`` for
+        ``low_friction_time``: the parameter particles are drawn again from it
+        (a retrogressive reset, states kept) and it becomes the prior, as the
+        wide prior does when lost (which still takes over if the filter is lost
+        later).  Only from the first prior, once a run.  None (default): off.
+        Diagnostic ``low_friction`` (0/1).
+    low_friction_D : float
+        Estimated ``D`` under which the low-friction prior is taken [-].
+    low_friction_time : float
+        How long the estimate must stay under it [s].
     gate : float or None
         Innovation gate [standard deviations]: a measured component further
         than ``gate`` from the particles' prediction, in units of its own
@@ -180,7 +193,8 @@ class RegularizedParticleFilter:
 
     name = "rpf"
     diagnostic_fields = ("n_eff", "K_o", "resampled", "acceptance", "P", "reset", "resets",
-                         "missing", "best_sigma", "lost", "widened", "rejected")
+                         "missing", "best_sigma", "lost", "widened", "low_friction",
+                         "rejected")
 
     def __init__(self, vehicle: VehicleParams | None = None, n: int = 1000, *, dt: float = 1e-3,
                  model: DoubleCornerModel | None = None,
@@ -188,8 +202,10 @@ class RegularizedParticleFilter:
                  likelihood: GaussianLikelihood | None = None, resampler=None, threshold=None,
                  regulariser=None, move=None, trigger=DEFAULT_TRIGGER,
                  support: str = "prior", health: LostMonitor | None = None,
-                 wide_prior: UniformPrior | MixturePrior | None = None, gate: float | None = 6.0,
-                 gate_run: int = 3) -> None:
+                 wide_prior: UniformPrior | MixturePrior | None = None,
+                 low_friction_prior: UniformPrior | MixturePrior | None = None,
+                 low_friction_D: float = 0.45, low_friction_time: float = 0.1,
+                 gate: float | None = 6.0, gate_run: int = 3) -> None:
         check_particle_count(n)
         if gate is not None and not gate > 0:
             raise ValueError(f"gate {gate!r} must be > 0 standard deviations or None")
@@ -222,6 +238,15 @@ class RegularizedParticleFilter:
         if wide_prior is not None and not isinstance(wide_prior, PRIORS):
             raise ValueError(f"wide_prior {wide_prior!r} must be a UniformPrior or MixturePrior")
         self.wide_prior = wide_prior
+        if low_friction_prior is not None and not isinstance(low_friction_prior, PRIORS):
+            raise ValueError(f"low_friction_prior {low_friction_prior!r} must be a UniformPrior "
+                             "or MixturePrior")
+        if not (low_friction_D > 0 and low_friction_time > 0 and math.isfinite(low_friction_time)):
+            raise ValueError(f"low_friction_D {low_friction_D!r} and low_friction_time "
+                             f"{low_friction_time!r} s must be > 0 and finite")
+        self.low_friction_prior = low_friction_prior
+        self.low_friction_D = float(low_friction_D)
+        self._low_run = max(1, round(low_friction_time / dt))   # updates in a row
         self._active_prior = self.prior
         self.particles: ParticleSet | None = None
         self._post: Posterior | None = None
@@ -256,6 +281,8 @@ class RegularizedParticleFilter:
         self._reset_requested = False
         self._active_prior = self.prior
         self._widen = False
+        self._low = False
+        self._low_for = 0                          # updates in a row with E[D] below the line
         self._missing = 0
         self._rejected = 0
         self._rejected_run = np.zeros(3, dtype=int)
@@ -303,6 +330,9 @@ class RegularizedParticleFilter:
         if self._widen and self._active_prior is not self.wide_prior:
             self._active_prior = self.wide_prior       # lost: look where the world is
             self.health.reset()
+            reset = True
+        elif self._low and self._active_prior is self.prior:
+            self._active_prior = self.low_friction_prior   # low grip: look where stiff tyres are
             reset = True
         if not reset and self.trigger is not None:
             reset = self.trigger.fires(
@@ -379,7 +409,11 @@ class RegularizedParticleFilter:
             if self.health.update(float(loglik.max()), int(usable.sum())):
                 self._widen = self.wide_prior is not None
             n_eff = kernels.reweight(ps.log_weights, loglik, w)
-            K_o = self.threshold.gain(self._mean_D(w))          # eq. (19)
+            mean_D = self._mean_D(w)
+            K_o = self.threshold.gain(mean_D)          # eq. (19)
+            if self.low_friction_prior is not None and self._active_prior is self.prior:
+                self._low_for = self._low_for + 1 if mean_D < self.low_friction_D else 0
+                self._low = self._low_for >= self._low_run
             if n_eff <= K_o * self.n:
                 acceptance = self._resample_move(y, w, loglik)
                 resampled = True
@@ -396,7 +430,8 @@ class RegularizedParticleFilter:
                       "reset": float(reset), "resets": float(self._resets),
                       "missing": float(self._missing),
                       "best_sigma": self.health.best_sigma, "lost": float(self.health.lost),
-                      "widened": float(self._active_prior is not self.prior),
+                      "widened": float(self._active_prior is self.wide_prior),
+                      "low_friction": float(self._active_prior is self.low_friction_prior),
                       "rejected": float(self._rejected)}
         return post
 
