@@ -4,6 +4,7 @@ The default suite runs one dry stop; ``pytest -m slow`` runs every surface,
 the changing roads and the speed sweep over several seeds.
 """
 
+import numpy as np
 import pytest
 
 from dcee_abs import DRY, WET, DistanceSwitchRoad, TimeSwitchRoad, make_controller, simulate
@@ -66,3 +67,23 @@ def test_dcee_told_the_hydraulic_preset_brakes_dry_within_ten_percent():
     off = simulate(make_controller("dcee", brake_horizon=False), "dry", 20.0, seed=0,
                    actuator="hydraulic").metrics
     assert off.distance_ratio > m.distance_ratio + 0.03
+
+
+@pytest.mark.slow
+def test_dcee_with_toothed_rings_brakes_dry_within_twelve_percent():
+    """Toothed rings, ideal brake (0.9.8, ``ring_extrapolation``): the filter gets each
+    ring reading carried to now.  Without it the filter saw the wheel 2-3 rad/s behind
+    in the first ramp, the wheel overshot, and the belief settled on a sharp curve
+    for 0.6 s: seeds 0-2 on dry 1.175, 1.092, 1.138 of the bound (0.9.7)."""
+    from dcee_abs.sensors import ToothedWheelSensors
+    m = simulate(make_controller("dcee"), "dry", 20.0, seed=0,
+                 sensors=ToothedWheelSensors()).metrics
+    assert m.stopped and m.wheel_lock_longest_s <= 0.1
+    assert m.distance_ratio <= 1.12
+
+
+def test_the_ring_extrapolation_changes_nothing_with_the_paper_s_sensors():
+    a = simulate(make_controller("dcee", particles=300), "wet", 10.0, seed=3, t_max=0.5)
+    b = simulate(make_controller("dcee", particles=300, ring_extrapolation=False), "wet",
+                 10.0, seed=3, t_max=0.5)
+    assert np.array_equal(a["torque"], b["torque"])

@@ -132,3 +132,44 @@ def test_a_ring_reading_is_less_sure_the_older_it_is_and_never_below_zero():
     assert swung == pytest.approx(0.5 + (1000.0 * age) ** 2, rel=1e-9)
     with pytest.raises(ValueError, match="alpha"):
         RingReadingVariance(48, 1e-3, 0.5, alpha=-1.0)
+
+
+def test_a_ring_reading_carried_to_now_follows_a_steadily_braked_wheel():
+    """A wheel decelerating at a constant 300 rad/s^2 from 60 rad/s: a ring's reading
+    is the mean over the last tooth interval (for a linear speed, the speed at its
+    middle), held until the next edge, so it is half an interval to one and a half
+    behind; carried to now by its age and the slope of the last two readings it is
+    several times closer.  The slope is rough (the period rounds the time between two
+    readings, and an overdue bound is taken for a mean), so below 40 rad/s single
+    periods are further off than the reading: the median, not the worst, is closer."""
+    from dcee_abs.control.signals import RingReadingVariance
+    dt, a = 1e-3, 300.0
+    t = np.arange(150) * dt
+    w, reading = _ring_run(60.0 - a * t)
+    ring = RingReadingVariance(48, dt, 0.5)
+    now = []
+    for tk, x in zip(t, reading):
+        ring.variance(tk, x)
+        now.append(ring.extrapolated(tk, x))
+    err_now, err_raw = np.abs(np.array(now) - w), np.abs(reading - w)
+    fast = (w > 40.0) & (t > 0.01)
+    assert np.mean(err_now[fast]) < 0.3 * np.mean(err_raw[fast])
+    assert np.max(err_now[fast]) < np.max(err_raw[fast])
+    slow = (w <= 40.0)
+    assert np.median(err_now[slow]) < 0.3 * np.median(err_raw[slow])
+
+
+def test_a_ring_reading_is_carried_at_most_one_interval_and_never_below_zero():
+    from dcee_abs.control.signals import RingReadingVariance
+    dt, pitch = 1e-3, 2 * np.pi / 48
+    ring = RingReadingVariance(48, dt, 0.5)
+    ring.variance(0.000, 40.0)
+    ring.variance(0.002, 38.0)                       # slope -1000 rad/s^2
+    fresh = 38.0 - 1000.0 * (0.5 * pitch / 38.0 + 0.5 * dt)
+    assert ring.extrapolated(0.002, 38.0) == pytest.approx(fresh)
+    held = 0.050                                     # a reading held 48 ms: a fault, not age
+    ring.variance(held, 38.0)
+    assert ring.extrapolated(held, 38.0) == pytest.approx(38.0 - 1000.0 * (pitch / 38.0 + dt))
+    ring.variance(0.060, 0.4)                        # a wheel near a stand, falling fast
+    assert ring.extrapolated(0.060, 0.4) == 0.0
+    assert np.isnan(ring.extrapolated(0.061, np.nan)) and ring.extrapolated(0.062, 0.0) == 0.0

@@ -223,6 +223,18 @@ class DCEEController:
         predicted, so every candidate looked alike: with the hydraulic preset on dry
         DCEE stopped at 1.217 of the bound (mean of two seeds), with this horizon at
         1.062 (``docs/reliability.md``).  Off in :data:`PAPER_SETTINGS`.
+    ring_extrapolation : bool
+        With toothed wheel-speed rings, give the filter each reading carried to
+        now: the reading plus the slope of the ring's last two distinct readings
+        times the reading's age (the middle of the tooth interval it averages;
+        :meth:`~dcee_abs.control.signals.RingReadingVariance.extrapolated`), as
+        an ECU extrapolates its wheel-speed channel (default on; 0.9.8; needs
+        fault handling, whose monitor follows the rings).  The lock guard and the
+        fault checks keep the readings as they come.  Without it the filter saw
+        the wheel 2-3 rad/s behind during the first brake ramp on dry, the wheel
+        overshot to slip 0.2 and the belief settled on a sharp curve that took
+        0.6 s to correct (``docs/reliability.md``).  No effect with the paper's
+        sensors.
     rear_friction_share : float
         With all four brakes (``ControlContext.brakes == "all"``): the rear
         axle's torque is this share of the front's, times the ratio of the axle
@@ -257,7 +269,8 @@ class DCEEController:
                  guard: LockGuard | bool | None = True,
                  fault_handling: FaultHandler | bool = True, gate: float | None = 6.0,
                  rear_friction_share: float = 1.0, horizon_fraction: float = DEFAULT_HORIZON[0],
-                 horizon_max: int = DEFAULT_HORIZON[1], brake_horizon: bool = True) -> None:
+                 horizon_max: int = DEFAULT_HORIZON[1], brake_horizon: bool = True,
+                 ring_extrapolation: bool = True) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
             raise ValueError(f"actions {actions!r} must be two or more finite increments")
@@ -321,6 +334,7 @@ class DCEEController:
         self.horizon_fraction = float(horizon_fraction)
         self.horizon_max = int(horizon_max)
         self.brake_horizon = bool(brake_horizon)
+        self.ring_extrapolation = bool(ring_extrapolation)
         self._largest_step = float(np.max(np.abs(actions)))
         self.filter: RegularizedParticleFilter | None = None
         self._resampler = StratifiedResampler()
@@ -336,6 +350,7 @@ class DCEEController:
                 + (f"horizon {self.horizon_fraction:g} of the peak slip (at most "
                    f"{self.horizon_max} periods)" if self.horizon_fraction else "one period")
                 + (", at least the told brake's lag" if self.brake_horizon else "")
+                + ("" if self.ring_extrapolation else ", ring readings as they come")
                 + ("" if self.prior is None else f", prior {self.prior}")
                 + (", when lost the world box (front brakes only)" if self._wide_default else
                    ", no wide prior" if self.wide_prior is None else
@@ -431,7 +446,10 @@ class DCEEController:
         else:
             applied = self._applied if brake is not None else measurement.u_prev
             m = self.faults.monitor if self.faults is not None else None
-            post = f.step(measurement.y, applied, P=self._P,
+            y = measurement.y
+            if m is not None and m.reading_shift is not None and self.ring_extrapolation:
+                y = np.asarray(y, dtype=float) + np.asarray(m.reading_shift)  # (NaN stays NaN)
+            post = f.step(y, applied, P=self._P,
                           variance_scale=None if m is None else m.variance_scale,
                           u_rear=self._applied_rear)
         u_prev = measurement.u_prev

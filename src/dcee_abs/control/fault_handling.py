@@ -182,6 +182,11 @@ class SensorMonitor:
         #: Per measurement: each reading's variance over the data sheet's (toothed rings:
         #: the age of the reading; None with sensors whose readings are all fresh).
         self.variance_scale = None if wheels else [1.0, 1.0, 1.0]
+        #: Per measurement: what to add to each reading for the filter [rad/s] (toothed
+        #: rings: the wheel's change since the reading was true,
+        #: :meth:`~dcee_abs.control.signals.RingReadingVariance.extrapolated`; None
+        #: with fresh readings).
+        self.reading_shift = None if wheels else [0.0, 0.0, 0.0]
         self.status = ["ok" if context.body_speed else "absent", "ok", "ok"]
         self.scale = [1.0, 1.0, 1.0]
         self.noise_scale = [1.0, 1.0, 1.0]
@@ -227,6 +232,8 @@ class SensorMonitor:
             if ring is not None:                 # how old the ring's reading is
                 var = ring.variance(t, x)
                 self.variance_scale[i] = var / ring.sheet if ring.sheet > 0 and var == var else 1.0
+                shift = ring.extrapolated(t, x) - x
+                self.reading_shift[i] = shift if shift == shift else 0.0
             if not math.isfinite(x):
                 self._absent[i] += dt
                 self._same[i] = 0.0

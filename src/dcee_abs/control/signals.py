@@ -196,6 +196,7 @@ class RingReadingVariance:
         self._last = math.nan        # last distinct reading [rad/s]
         self._t_last = 0.0           # when it came [s]
         self._rate = 0.0             # the wheel acceleration the readings show [rad/s^2]
+        self._slope = 0.0            # and its sign [rad/s^2]
 
     def variance(self, t: float, speed: float) -> float:
         """The variance of ``speed`` [rad/s], the reading at ``t`` [s] (NaN: NaN; 0, a
@@ -204,10 +205,33 @@ class RingReadingVariance:
             return math.nan
         if speed != self._last:
             if math.isfinite(self._last):
-                self._rate = abs(speed - self._last) / max(t - self._t_last, self.dt)
+                self._slope = (speed - self._last) / max(t - self._t_last, self.dt)
+                self._rate = abs(self._slope)
             self._last, self._t_last = speed, t
         if speed <= 0.0:
             return self.sheet
         age = self.pitch / speed + 0.5 * self.dt
         spread = min(max(self.alpha, self._rate) * age, speed)
         return self.sheet + spread * spread
+
+    def extrapolated(self, t: float, speed: float) -> float:
+        """The reading ``speed`` [rad/s] at ``t`` [s] carried to now, after
+        :meth:`variance` at ``t``: the reading is the wheel's mean speed over
+        the last tooth interval ``p / speed``, which ended at the edge just before
+        the reading came (half a period before, on average), so it was true
+        ``age = t - t_came + p / (2 speed) + dt / 2`` ago; the wheel has since
+        changed by about the slope of the last two distinct readings times that
+        age (an ECU's extrapolation of its wheel-speed channel).  The slope is
+        rough: the periods the readings came in round the time between them (2
+        or 3 ms for 2.6), and a reading that is an overdue bound is taken for a
+        mean; the time between the middles of the two tooth intervals, exact for
+        two means, was worse in closed loop (``docs/reliability.md``).  The age is
+        taken at most one tooth interval and a period (a ring's next edge is
+        due by then, and a reading held longer is a fault, not an old
+        reading), and the result is never below 0.  A missing reading or a
+        standing wheel: the reading itself."""
+        if not (math.isfinite(speed) and speed > 0.0):
+            return speed
+        interval = self.pitch / speed
+        age = min((t - self._t_last) + 0.5 * interval + 0.5 * self.dt, interval + self.dt)
+        return max(0.0, speed + self._slope * age)
