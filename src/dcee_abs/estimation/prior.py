@@ -156,6 +156,7 @@ class MixturePrior:
 #: step (``DCEEController(prior=MIXED_PRIOR)``; measured in ``docs/robustness.md``).
 MIXED_PRIOR = MixturePrior((UniformPrior(), WORLD_PRIOR), (0.8, 0.2))
 
+
 def flat_union(*parts: UniformPrior) -> MixturePrior:
     """A prior uniform over the union of boxes that do not overlap.
 

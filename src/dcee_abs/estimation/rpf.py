@@ -264,7 +264,8 @@ class RegularizedParticleFilter:
         (MH acceptance rate, NaN-free: 0 when no move), ``P`` [N^2], ``reset`` (0/1),
         cumulative ``resets`` and ``missing`` measurements, ``best_sigma`` (the best
         particle's distance from the measurement in standard deviations) and
-        ``lost`` (0/1; :class:`~dcee_abs.estimation.health.LostMonitor`)."""
+        ``lost`` (0/1; :class:`~dcee_abs.estimation.health.LostMonitor`), ``widened`` and
+        ``low_friction`` (0/1: the wide or the low-friction prior is the prior now)."""
         return self._diag
 
     # ------------------------------------------------------------------ run
