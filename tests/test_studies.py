@@ -95,3 +95,9 @@ def test_ctrl_c_in_a_study_stops_every_worker_with_one_message(tmp_path):
     assert time.time() - t0 < 10.0                   # not after the four 30 s runs
     assert proc.returncode != 0 and err.count("Traceback") == 1, err
     assert "KeyboardInterrupt" in err
+
+
+def test_a_study_cell_says_the_longest_lock_and_when_not_every_run_stopped():
+    from dcee_abs.experiments.common import run_cell
+    assert run_cell("1.031 / 1.020", 0.0123, 6, 6) == "1.031 / 1.020, lock 0.012 s"
+    assert run_cell("1.5 / 1.2", 0.2, 5, 6) == "1.5 / 1.2, lock 0.200 s, 5/6 stopped"

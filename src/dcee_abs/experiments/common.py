@@ -79,6 +79,13 @@ def table(header, rows) -> str:
     return "\n".join(out)
 
 
+def run_cell(figures: str, longest_lock: float, stopped: int, runs: int) -> str:
+    """A table cell of a group of runs: ``figures``, the longest lock [s], and how many
+    stopped when not all did (a ratio over runs that did not all stop is said so)."""
+    return (f"{figures}, lock {longest_lock:.3f} s"
+            + ("" if stopped == runs else f", {stopped}/{runs} stopped"))
+
+
 def write_lines(path, lines) -> None:
     """Write a generated Markdown file atomically and echo it."""
     from ..io import atomic_path
