@@ -87,3 +87,18 @@ def test_the_ring_extrapolation_changes_nothing_with_the_paper_s_sensors():
     b = simulate(make_controller("dcee", particles=300, ring_extrapolation=False), "wet",
                  10.0, seed=3, t_max=0.5)
     assert np.array_equal(a["torque"], b["torque"])
+
+
+@pytest.mark.slow
+def test_after_ice_to_dry_the_torque_climbs_to_dry_within_half_a_second():
+    """Ice (peak 0.1) to dry after 15 m, seed 1: the change came 69 ms after a reset,
+    the force gap stayed closed and the belief followed the torque up, 1.29 s to
+    reach 2000 N m (0.9.8, 1.355 of the bound); since 0.9.9 the guard's sign that
+    the road grips better than the peak it learnt on the ice resets the filter."""
+    r = _run("12,1.5,0.1,0.5->dry@15m", seed=1)
+    s, m = r.signals, r.metrics
+    t = s["time"]
+    change = t[int(np.flatnonzero(np.diff(s["surface_index"]) != 0)[0]) + 1]
+    reached = t[int(np.argmax((t > change) & (s["torque"] >= 2000.0)))]
+    assert m.stopped and m.wheel_lock_longest_s <= 0.1
+    assert reached - change <= 0.5

@@ -144,6 +144,18 @@ def test_what_was_learnt_on_ice_is_forgotten_when_the_road_grips():
     for j in range(k + 300, k + 340):           # and slip 0.15 is dry's working range
         g.apply(meas(j, 20.0, -0.15, 1500.0), 1500.0)
     assert g.diagnostics["guard_release"] == 0.0
+    assert g.diagnostics["guard_gripped"] == 1.0   # counted once: the road changed
+
+
+def test_a_peak_forgotten_by_age_is_no_road_change():
+    g = guard()
+    for k in range(60):
+        g.apply(meas(k, 20.0, -0.02 - 0.006 * k, 2000.0), 2000.0)
+    k, u = ice_spin_up(g, 60)
+    assert g.diagnostics["guard_lessons"] >= 1.0
+    for j in range(k, k + 1500):                # 1.5 s on the ice's own friction
+        g.apply(meas(j, 20.0, -0.02, 100.0), 100.0)
+    assert g.diagnostics["guard_gripped"] == 0.0
 
 
 @pytest.mark.parametrize("U, slip, released", [

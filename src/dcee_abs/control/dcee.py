@@ -182,7 +182,12 @@ class DCEEController:
         False or None: none, the paper's controller, :data:`PAPER_SETTINGS`).
         While the inner filter has been lost for :data:`LOST_FALLBACK_TIME` DCEE
         tells the guard so, and the guard brakes on its fallback's slip law
-        (0.9.4, front brakes only; ``docs/reliability.md``).  Measured with the wide prior on SPEC 11's world
+        (0.9.4, front brakes only; ``docs/reliability.md``).  When the guard sees
+        the wheel carry well over the peak it had learnt (``guard_gripped``: the
+        road got better) DCEE asks its filter for a retrogressive reset (0.9.9:
+        from ice to dry after 15 m the belief had followed the torque up, its
+        peak never far above the force the tyre carried, and took 1.3 s to reach
+        dry's torque; with retrogressive resampling only).  Measured with the wide prior on SPEC 11's world
         (``docs/robustness.md``: no lock over 0.1 s, where the paper's
         controller held wheels locked for seconds) and on four wheels
         (``docs/four_wheel.md``).
@@ -476,6 +481,7 @@ class DCEEController:
         self._u = float(u[a])
         if self.guard is not None:
             lessons = self.guard.diagnostics.get("guard_lessons", 0.0)
+            gripped = self.guard.diagnostics.get("guard_gripped", 0.0)
             # (front brakes only: with four, the filter declares itself lost on dry in
             # every seed while DCEE brakes well, docs/four_wheel.md)
             lost = f.diagnostics["lost"] and not self._four
@@ -484,6 +490,8 @@ class DCEEController:
                                        lost=self._lost_for >= LOST_FALLBACK_TIME)
             if self.guard.diagnostics["guard_lessons"] > lessons:
                 f.request_widen()           # the wheel showed a peak the prior did not hold
+            if self.guard.diagnostics["guard_gripped"] > gripped and self.retrogressive:
+                f.request_reset()           # the road grips better than the guard learnt
         out = (self._u, self._u_rear) if self._four else self._u
         if self.faults is not None:
             out = self.faults.command(out)

@@ -50,7 +50,9 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   ``peak_memory`` after the release that taught it, or at once when the wheel
   shows a friction well above the peak it learnt (``2 mu + 0.1``: the road
   got better, and a peak learnt on ice would make the guard release in dry's
-  working range).
+  working range).  That last is counted (``guard_gripped``): a sign, from the
+  wheel alone, that the road changed for the better, which DCEE passes to its
+  filter as a reset (0.9.9).
 * **Floor.** Outside a release, and while the slip is within ``slip_recover``
   (or within the slip of the peak the wheel has shown, if that is less),
   the torque is at least ``floor_friction`` times the front tyre's static load
@@ -78,7 +80,7 @@ the friction was read with the command, so a release under-read it and its
 ceiling started far below the tyre's torque: ``docs/reliability.md``).
 
 Its record (``guard_release``, ``guard_fallback``, ``guard_releases``,
-``guard_lessons``) joins the controller's diagnostics.  A *lesson* is a release
+``guard_lessons``, ``guard_gripped``) joins the controller's diagnostics.  A *lesson* is a release
 that showed where the peak is (either rule above), which a release cut short
 by the slip coming back within ``slip_recover`` in a few tens of milliseconds
 does not: DCEE with a ``wide_prior`` takes a lesson as evidence that its tyre
@@ -183,7 +185,8 @@ class LockGuard:
     model_actuator: bool = True
     diagnostics: dict = field(default_factory=dict, init=False)
 
-    fields = ("guard_release", "guard_fallback", "guard_releases", "guard_lessons")
+    fields = ("guard_release", "guard_fallback", "guard_releases", "guard_lessons",
+              "guard_gripped")
 
     def __post_init__(self):
         if not 0 < self.slip_recover < self.slip_release < 1:
@@ -212,6 +215,7 @@ class LockGuard:
         self._stalled_for = 0.0
         self._releases = 0
         self._lessons = 0                          # releases that showed the peak
+        self._gripped = 0                          # times the road gripped past it
         self._peak_slip = self.slip_recover       # slip below which the floor may act
         self._start_slip = self.slip_release      # slip that starts a release
         self._peak_seen_t = math.inf              # when the wheel last showed its peak
@@ -227,9 +231,10 @@ class LockGuard:
         applied = self._brake.apply(measurement.u_prev) if measurement.k > 0 else 0.0
         reached = self._brake.torque
         sc.update(measurement.y, applied)
-        if not self._releasing and (t - self._peak_seen_t > self.peak_memory
-                                    or sc.mu > 2.0 * self._peak_mu + 0.1):
-            # the road may have changed, or has (it grips better): forget
+        gripped = not self._releasing and sc.mu > 2.0 * self._peak_mu + 0.1   # (False: inf)
+        self._gripped += gripped
+        if gripped or (not self._releasing and t - self._peak_seen_t > self.peak_memory):
+            # the road has changed (it grips better), or may have: forget
             self._peak_slip, self._start_slip = self.slip_recover, self.slip_release
             self._peak_seen_t = self._peak_mu = self._ceiling = math.inf
             self._slow = False
@@ -308,7 +313,8 @@ class LockGuard:
         self.diagnostics = {"guard_release": float(self._releasing),
                             "guard_fallback": float(fallback),
                             "guard_releases": float(self._releases),
-                            "guard_lessons": float(self._lessons)}
+                            "guard_lessons": float(self._lessons),
+                            "guard_gripped": float(self._gripped)}
         return u
 
     def _fallback_torque(self, sc) -> float:
