@@ -187,10 +187,10 @@ class DCEEController:
         road got better) DCEE asks its filter for a retrogressive reset (0.9.9:
         from ice to dry after 15 m the belief had followed the torque up, its
         peak never far above the force the tyre carried, and took 1.3 s to reach
-        dry's torque; with retrogressive resampling only).  Measured with the wide prior on SPEC 11's world
-        (``docs/robustness.md``: no lock over 0.1 s, where the paper's
-        controller held wheels locked for seconds) and on four wheels
-        (``docs/four_wheel.md``).
+        dry's torque; with retrogressive resampling only).  Measured with the
+        wide prior on SPEC 11's world (``docs/robustness.md``: no lock over
+        0.1 s, where the paper's controller held wheels locked for seconds)
+        and on four wheels (``docs/four_wheel.md``).
     fault_handling : FaultHandler, bool
         Sensor checks and the braking fallback
         (:class:`~dcee_abs.control.fault_handling.FaultHandler`; True, the

@@ -80,10 +80,10 @@ the friction was read with the command, so a release under-read it and its
 ceiling started far below the tyre's torque: ``docs/reliability.md``).
 
 Its record (``guard_release``, ``guard_fallback``, ``guard_releases``,
-``guard_lessons``, ``guard_gripped``) joins the controller's diagnostics.  A *lesson* is a release
-that showed where the peak is (either rule above), which a release cut short
-by the slip coming back within ``slip_recover`` in a few tens of milliseconds
-does not: DCEE with a ``wide_prior`` takes a lesson as evidence that its tyre
+``guard_lessons``, ``guard_gripped``) joins the controller's diagnostics.  A
+*lesson* is a release that showed where the peak is (either rule above), which
+a release cut short by the slip coming back within ``slip_recover`` in a few
+tens of milliseconds does not: DCEE with a ``wide_prior`` takes a lesson as evidence that its tyre
 lies outside the first prior and widens it.
 """
 
@@ -232,7 +232,7 @@ class LockGuard:
         reached = self._brake.torque
         sc.update(measurement.y, applied)
         gripped = not self._releasing and sc.mu > 2.0 * self._peak_mu + 0.1   # (False: inf)
-        self._gripped += gripped
+        self._gripped += int(gripped)
         if gripped or (not self._releasing and t - self._peak_seen_t > self.peak_memory):
             # the road has changed (it grips better), or may have: forget
             self._peak_slip, self._start_slip = self.slip_recover, self.slip_release
