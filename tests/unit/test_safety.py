@@ -132,11 +132,17 @@ def test_a_slow_spin_up_teaches_where_the_peak_is_and_what_torque_the_tyre_carri
     assert g.diagnostics["guard_release"] == 1.0
 
 
-def test_what_was_learnt_on_ice_is_forgotten_when_the_road_grips():
+def learnt_on_ice():
+    """A guard that released a wheel driven to slip -0.37 and watched it spin up on
+    a sharp ice curve; with the period after the release and its last torque."""
     g = guard()
     for k in range(60):
         g.apply(meas(k, 20.0, -0.02 - 0.006 * k, 2000.0), 2000.0)
-    k, u = ice_spin_up(g, 60)
+    return (g, *ice_spin_up(g, 60))
+
+
+def test_what_was_learnt_on_ice_is_forgotten_when_the_road_grips():
+    g, k, u = learnt_on_ice()
     # dry: the wheel carries 1500 N m at a slip of 0.05 (a friction near 1.1)
     for j in range(k, k + 300):
         u = g.apply(meas(j, 20.0, -0.05, 1500.0), 2900.0)
@@ -148,10 +154,7 @@ def test_what_was_learnt_on_ice_is_forgotten_when_the_road_grips():
 
 
 def test_a_peak_forgotten_by_age_is_no_road_change():
-    g = guard()
-    for k in range(60):
-        g.apply(meas(k, 20.0, -0.02 - 0.006 * k, 2000.0), 2000.0)
-    k, u = ice_spin_up(g, 60)
+    g, k, u = learnt_on_ice()
     assert g.diagnostics["guard_lessons"] >= 1.0
     for j in range(k, k + 1500):                # 1.5 s on the ice's own friction
         g.apply(meas(j, 20.0, -0.02, 100.0), 100.0)
