@@ -89,6 +89,28 @@ def test_the_ring_extrapolation_changes_nothing_with_the_paper_s_sensors():
     assert np.array_equal(a["torque"], b["torque"])
 
 
+def test_the_ring_windows_change_nothing_with_the_paper_s_sensors():
+    a = simulate(make_controller("dcee", particles=300), "wet", 10.0, seed=3, t_max=0.5)
+    b = simulate(make_controller("dcee", particles=300, ring_windows=True), "wet",
+                 10.0, seed=3, t_max=0.5)
+    assert np.array_equal(a["torque"], b["torque"])
+
+
+@pytest.mark.slow
+def test_dcee_weighing_ring_windows_stops_without_lock_with_either_brake():
+    """``ring_windows`` (each particle's mean over a reading's tooth interval; off by
+    default): with toothed rings on dry, seed 0, it stops without lock with the ideal
+    brake and the hydraulic preset (1.075 and 1.099 of the bound by hand, 0.9.10)."""
+    from dcee_abs.sensors import ToothedWheelSensors
+    for brake in ("ideal", "hydraulic"):
+        r = simulate(make_controller("dcee", ring_windows=True), "dry", 20.0, seed=0,
+                     sensors=ToothedWheelSensors(), actuator=brake)
+        m = r.metrics
+        assert m.stopped and m.wheel_lock_longest_s <= 0.1, brake
+        assert m.distance_ratio <= 1.12, brake
+        assert r.signals["est_diag_lost"].sum() == 0, brake
+
+
 @pytest.mark.slow
 def test_after_ice_to_dry_the_torque_climbs_to_dry_within_half_a_second():
     """Ice (peak 0.1) to dry after 15 m, seed 1: the change came 69 ms after a reset,

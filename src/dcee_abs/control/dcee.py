@@ -40,12 +40,13 @@ from ..estimation.particles import COL
 from ..estimation.prior import (LOW_FRICTION_PRIOR, PRIORS, WORLD_PRIOR, MixturePrior,
                                 named_prior)
 from ..estimation.rpf import check_particle_count
+from ..estimation.ring import RingHistory
 from ..paper import DCEE_M, DCEE_SIGMA_F
 from ..road._kernels import slip
 from ..vehicle.actuator import IdealBrake, parse_actuator
 from ..road.tyre import U_FLOOR, magic_formula_peak_slip
 from . import _kernels as kernels
-from .fault_handling import NO_FAULT_RECORD, FaultHandler, fault_handler
+from .fault_handling import NO_FAULT_RECORD, FaultHandler, fault_handler, ring_teeth
 from .safety import LockGuard
 from .signals import LowPassFilter
 from .base import ControlContext, Measurement
@@ -240,6 +241,15 @@ class DCEEController:
         overshot to slip 0.2 and the belief settled on a sharp curve that took
         0.6 s to correct (``docs/reliability.md``).  No effect with the paper's
         sensors.
+    ring_windows : bool
+        With toothed wheel-speed rings, weigh each particle by its own mean wheel
+        speed over the tooth interval a reading averages
+        (:class:`~dcee_abs.estimation.ring.RingHistory`), instead of the reading
+        carried to now with an age-grown variance (``ring_extrapolation``, which
+        it replaces for the filter).  Off by default (0.9.10): over six seeds of
+        dry, wet, snow and dry->wet it stopped closer with the hydraulic brake
+        and further with the ideal one (``docs/reliability.md``).  Needs fault
+        handling; no effect with the paper's sensors.
     rear_friction_share : float
         With all four brakes (``ControlContext.brakes == "all"``): the rear
         axle's torque is this share of the front's, times the ratio of the axle
@@ -275,7 +285,7 @@ class DCEEController:
                  fault_handling: FaultHandler | bool = True, gate: float | None = 6.0,
                  rear_friction_share: float = 1.0, horizon_fraction: float = DEFAULT_HORIZON[0],
                  horizon_max: int = DEFAULT_HORIZON[1], brake_horizon: bool = True,
-                 ring_extrapolation: bool = True) -> None:
+                 ring_extrapolation: bool = True, ring_windows: bool = False) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
             raise ValueError(f"actions {actions!r} must be two or more finite increments")
@@ -340,6 +350,7 @@ class DCEEController:
         self.horizon_max = int(horizon_max)
         self.brake_horizon = bool(brake_horizon)
         self.ring_extrapolation = bool(ring_extrapolation)
+        self.ring_windows = bool(ring_windows)
         self._largest_step = float(np.max(np.abs(actions)))
         self.filter: RegularizedParticleFilter | None = None
         self._resampler = StratifiedResampler()
@@ -356,6 +367,8 @@ class DCEEController:
                    f"{self.horizon_max} periods)" if self.horizon_fraction else "one period")
                 + (", at least the told brake's lag" if self.brake_horizon else "")
                 + ("" if self.ring_extrapolation else ", ring readings as they come")
+                + (", ring readings as each particle's interval means" if self.ring_windows
+                   else "")
                 + ("" if self.prior is None else f", prior {self.prior}")
                 + (", when lost the world box (front brakes only)" if self._wide_default else
                    ", no wide prior" if self.wide_prior is None else
@@ -402,7 +415,9 @@ class DCEEController:
             else self.low_friction_prior,
             regulariser=GaussianKernelRegulariser(floor=self.roughening,
                                                   relative_floor=self.relative_roughening)
-            if self.roughening or self.relative_roughening else None)
+            if self.roughening or self.relative_roughening else None,
+            ring=RingHistory(context.dt) if (self.ring_windows and self.faults is not None
+                                             and ring_teeth(context.wheel_sensor)) else None)
         if self._four_refused(context):
             raise InputError("DCEE with all brakes needs a body-speed sensor (no "
                              "reference-speed estimate from braked wheels yet)")
@@ -452,11 +467,15 @@ class DCEEController:
             applied = self._applied if brake is not None else measurement.u_prev
             m = self.faults.monitor if self.faults is not None else None
             y = measurement.y
-            if m is not None and m.reading_shift is not None and self.ring_extrapolation:
-                y = np.asarray(y, dtype=float) + np.asarray(m.reading_shift)  # (NaN stays NaN)
-            post = f.step(y, applied, P=self._P,
-                          variance_scale=None if m is None else m.variance_scale,
-                          u_rear=self._applied_rear)
+            windowed = m is not None and m.windows is not None and f.ring is not None
+            if windowed:
+                scale, windows = m.window_scale, m.windows
+            else:
+                scale, windows = (None if m is None else m.variance_scale), None
+                if m is not None and m.reading_shift is not None and self.ring_extrapolation:
+                    y = np.asarray(y, dtype=float) + np.asarray(m.reading_shift)  # (NaN stays NaN)
+            post = f.step(y, applied, P=self._P, variance_scale=scale,
+                          u_rear=self._applied_rear, windows=windows)
         u_prev = measurement.u_prev
         ps = f.particles
         idx = self._resampler.resample(post.weights, self._rng, self.M)

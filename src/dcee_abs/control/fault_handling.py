@@ -174,7 +174,7 @@ class SensorMonitor:
         wheel = (context.u_max + v.R * 1.6 * Fz) / v.I_w
         self._rate = [self.max_deceleration, wheel, self.max_deceleration / v.R]
         self._rear_braked = context.brakes == "all"
-        teeth = _ring_teeth(context.wheel_sensor)
+        teeth = ring_teeth(context.wheel_sensor)
         wheels = teeth is None                    # a ring's reading holds
         self._checked = [True, wheels, wheels]
         self._rings = [None] + [None if wheels else RingReadingVariance(
@@ -187,6 +187,12 @@ class SensorMonitor:
         #: :meth:`~dcee_abs.control.signals.RingReadingVariance.extrapolated`; None
         #: with fresh readings).
         self.reading_shift = None if wheels else [0.0, 0.0, 0.0]
+        #: Per measurement: the window each ring reading averages
+        #: (:meth:`~dcee_abs.control.signals.RingReadingVariance.window`, None for a
+        #: fresh reading) and its variance over the data sheet's as that window's mean
+        #: (None with fresh readings).
+        self.windows = None if wheels else [None, None, None]
+        self.window_scale = None if wheels else [1.0, 1.0, 1.0]
         self.status = ["ok" if context.body_speed else "absent", "ok", "ok"]
         self.scale = [1.0, 1.0, 1.0]
         self.noise_scale = [1.0, 1.0, 1.0]
@@ -234,6 +240,10 @@ class SensorMonitor:
                 self.variance_scale[i] = var / ring.sheet if ring.sheet > 0 and var == var else 1.0
                 shift = ring.extrapolated(t, x) - x
                 self.reading_shift[i] = shift if shift == shift else 0.0
+                self.windows[i] = ring.window(t, x)
+                wvar = ring.window_variance(t, x)
+                self.window_scale[i] = (wvar / ring.sheet if ring.sheet > 0 and wvar == wvar
+                                        else 1.0)
             if not math.isfinite(x):
                 self._absent[i] += dt
                 self._same[i] = 0.0
@@ -414,7 +424,7 @@ def _step_evidence(t: np.ndarray, y: np.ndarray, sd: float) -> float:
     return best
 
 
-def _ring_teeth(wheel_sensor: str) -> int | None:
+def ring_teeth(wheel_sensor: str) -> int | None:
     """The teeth of the wheel sensor a text names (the sensors' own parser), None for
     one without a ring, or one of the user's own that the parser does not know."""
     try:

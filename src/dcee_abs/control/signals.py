@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from ..estimation.ring import RingWindow
 from ..road._kernels import slip
 from ..road.tyre import U_FLOOR
 from ..vehicle._kernels import quasi_static_tyre_loads
@@ -197,6 +198,7 @@ class RingReadingVariance:
         self._t_last = 0.0           # when it came [s]
         self._rate = 0.0             # the wheel acceleration the readings show [rad/s^2]
         self._slope = 0.0            # and its sign [rad/s^2]
+        self._bound = False          # the last distinct reading is an overdue bound
 
     def variance(self, t: float, speed: float) -> float:
         """The variance of ``speed`` [rad/s], the reading at ``t`` [s] (NaN: NaN; 0, a
@@ -207,12 +209,51 @@ class RingReadingVariance:
             if math.isfinite(self._last):
                 self._slope = (speed - self._last) / max(t - self._t_last, self.dt)
                 self._rate = abs(self._slope)
+                self._bound = self._is_bound(t, speed)
+            else:
+                self._bound = False
             self._last, self._t_last = speed, t
         if speed <= 0.0:
             return self.sheet
         age = self.pitch / speed + 0.5 * self.dt
         spread = min(max(self.alpha, self._rate) * age, speed)
         return self.sheet + spread * spread
+
+    def _is_bound(self, t: float, speed: float) -> bool:
+        """Whether a new reading ``speed`` at ``t`` is an overdue bound, one tooth over
+        the time since the last edge, rather than a mean between two edges: a
+        bound's interval grows by just the time between readings (tested before
+        the last reading is replaced).  The first bound after an edge cannot be
+        told from an edge by its readings alone, and is taken for one (its
+        window a period late)."""
+        last = self._last
+        if not (speed > 0.0 and last > 0.0 and speed < last):
+            return False
+        grow = self.pitch / speed - self.pitch / last
+        since = t - self._t_last
+        return abs(grow - since) <= 1e-9
+
+    def window(self, t: float, speed: float):
+        """Where the reading ``speed`` [rad/s] at ``t`` [s] was true, after
+        :meth:`variance` at ``t``: a :class:`~dcee_abs.estimation.ring.RingWindow`
+        one tooth interval ``p / speed`` long, ending half a period before the
+        reading came (its edge fell somewhere in that period), or, marked as a
+        bound when the next edge is overdue, as it came; None for a missing
+        reading or a standing wheel (read as it is)."""
+        if not (math.isfinite(speed) and speed > 0.0):
+            return None
+        late = 0.0 if self._bound else 0.5 * self.dt       # (a bound's interval ends as it comes)
+        return RingWindow((t - self._t_last) + late, self.pitch / speed, self._bound)
+
+    def window_variance(self, t: float, speed: float) -> float:
+        """The variance [rad^2/s^2] of the reading ``speed`` as the mean over its
+        :meth:`window`: the data sheet's plus the error of not knowing where in its
+        period each edge fell (uniform over a period: the acceleration times
+        ``dt / sqrt(12)``), after :meth:`variance` at ``t``."""
+        if not math.isfinite(speed):
+            return math.nan
+        spread = max(self.alpha, self._rate) * self.dt
+        return self.sheet + spread * spread / 12.0
 
     def extrapolated(self, t: float, speed: float) -> float:
         """The reading ``speed`` [rad/s] at ``t`` [s] carried to now, after

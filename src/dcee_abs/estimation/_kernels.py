@@ -636,3 +636,43 @@ def normalised_innovation(values, weights, y, variance):
         z[a] = acc / L[a, a]
         q += z[a] * z[a]
     return q / k * 3.0
+
+
+# ------------------------------------------------ toothed-ring readings
+@njit(**INLINE)
+def _history_at(history, i, head, channel, back):
+    """Particle ``i``'s speed ``back`` periods ago (>= 0, fractional: linear between
+    the samples at period ends), from its circular ``history`` (newest at ``head``)."""
+    K = history.shape[1]
+    j = int(back)
+    f = back - j
+    a = history[i, (head - j) % K, channel]
+    if f == 0.0 or j + 1 >= K:
+        return a
+    return a + f * (history[i, (head - j - 1) % K, channel] - a)
+
+
+@njit(**KERNEL)
+def interval_means(history, head, channel, end_back, length, out):
+    """Each particle's mean wheel speed over a window of ``length`` periods that ended
+    ``end_back`` periods ago, integrating its sampled speeds as a polygon (the
+    reading of a toothed ring is such a mean: one tooth over the time between two
+    edges).  ``history`` ``(n, K, 2)`` holds each particle's front and rear speeds
+    [rad/s] at the last ``K`` period ends; a window reaching past them is cut there;
+    a window of no length is the speed at its end."""
+    n, K = history.shape[0], history.shape[1]
+    a = min(max(end_back, 0.0), K - 1.0)
+    b = min(max(end_back + length, a), K - 1.0)
+    for i in range(n):
+        if b - a <= 1e-12:
+            out[i] = _history_at(history, i, head, channel, a)
+            continue
+        total = 0.0
+        tau = a
+        v0 = _history_at(history, i, head, channel, tau)
+        while tau < b:
+            nxt = min(math.floor(tau) + 1.0, b)
+            v1 = _history_at(history, i, head, channel, nxt)
+            total += 0.5 * (v0 + v1) * (nxt - tau)
+            tau, v0 = nxt, v1
+        out[i] = total / (b - a)

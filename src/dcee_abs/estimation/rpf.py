@@ -37,6 +37,7 @@ from .particles import (COL, FIELDS, ParticleSet, effective_sample_size, take_ro
 from .prior import PRIORS, MixturePrior, UniformPrior, physical
 from .regularisation import GaussianKernelRegulariser
 from .resampling import StratifiedResampler
+from .ring import RingHistory
 from .retrogressive import TRIGGERS
 from .threshold import AdaptiveThreshold
 
@@ -205,7 +206,8 @@ class RegularizedParticleFilter:
                  wide_prior: UniformPrior | MixturePrior | None = None,
                  low_friction_prior: UniformPrior | MixturePrior | None = None,
                  low_friction_D: float = 0.45, low_friction_time: float = 0.1,
-                 gate: float | None = 6.0, gate_run: int = 3) -> None:
+                 gate: float | None = 6.0, gate_run: int = 3,
+                 ring: RingHistory | None = None) -> None:
         check_particle_count(n)
         if gate is not None and not gate > 0:
             raise ValueError(f"gate {gate!r} must be > 0 standard deviations or None")
@@ -257,6 +259,8 @@ class RegularizedParticleFilter:
         self._resets = 0
         self._missing = 0
         self._scale = None                         # this measurement's variance scale
+        self.ring = ring
+        self._obs = None                           # what the particles predict the sensors read
 
     @property
     def diagnostics(self) -> dict[str, float]:
@@ -293,10 +297,13 @@ class RegularizedParticleFilter:
         y0 = np.asarray(y0, dtype=float)
         centre = _free_rolling_centre(y0, self._R)
         self.particles = ParticleSet.uniform(self.prior.sample(centre, self.n, rng))
+        self._obs = None
+        if self.ring is not None:
+            self.ring.reset(self.particles.values)
         return self._update(y0, P=float("nan"), reset=False)
 
     def step(self, y: np.ndarray, u_prev: float, P: float | None = None,
-             variance_scale=None, u_rear: float = 0.0) -> Posterior:
+             variance_scale=None, u_rear: float = 0.0, windows=None) -> Posterior:
         """One measurement ``y`` = [U, omega_f, omega_r] after torque ``u_prev`` [N m].
 
         Parameters
@@ -316,6 +323,11 @@ class RegularizedParticleFilter:
         u_rear : float
             Brake torque per rear wheel applied since the last step [N m] (0: the
             paper's front-only braking).
+        windows : sequence of 3, optional
+            With a ring history (``ring``): per measurement, the
+            :class:`~dcee_abs.estimation.ring.RingWindow` a toothed ring's reading
+            averages, or None for a reading of the speed now; each particle is then
+            weighed by its own mean over that window.
         """
         self._scale = (None if variance_scale is None
                        else np.maximum(np.asarray(variance_scale, dtype=float), 1e-12))
@@ -323,6 +335,11 @@ class RegularizedParticleFilter:
         # (a model of one's own that knows no rear brake still serves front-only braking)
         ps.values = (self.model.predict(ps.values, u_prev, self._rng) if u_rear == 0.0 else
                      self.model.predict(ps.values, u_prev, self._rng, u_rear=u_rear))
+        self._obs = None
+        if self.ring is not None:
+            self.ring.push(ps.values)
+            if windows is not None:
+                self._obs = self.ring.observed(ps.values, np.asarray(y, dtype=float), windows)
         y = self._gated(np.asarray(y, dtype=float))
         if P is None and getattr(self.trigger, "needs_P", False):
             P = self.tracking_error_variance(ps.values, self._w)
@@ -337,8 +354,8 @@ class RegularizedParticleFilter:
             reset = True
         if not reset and self.trigger is not None:
             reset = self.trigger.fires(
-                P, values=ps.values, weights=self._w, y=np.asarray(y, dtype=float),
-                variance=self._variance())
+                P, values=ps.values if self._obs is None else self._obs, weights=self._w,
+                y=np.asarray(y, dtype=float), variance=self._variance())
         if reset:
             ps.values[:, 3:] = self._active_prior.sample_params(self.n, self._rng)
             ps.log_weights[:] = 0.0
@@ -368,7 +385,7 @@ class RegularizedParticleFilter:
         if self.gate is None:
             return y
         z = np.empty(3)
-        kernels.component_innovations(self.particles.values, self._w, y, self._variance(), z)
+        kernels.component_innovations(self._observed(), self._w, y, self._variance(), z)
         out = y
         for j in range(3):
             if abs(z[j]) > self.gate and self._rejected_run[j] < self.gate_run:
@@ -380,6 +397,11 @@ class RegularizedParticleFilter:
             elif abs(z[j]) <= self.gate:         # (false for NaN: a missing sample)
                 self._rejected_run[j] = 0
         return out
+
+    def _observed(self) -> np.ndarray:
+        """What each particle predicts the sensors read: its states, or with ring
+        windows its wheels' means over them."""
+        return self.particles.values if self._obs is None else self._obs
 
     def _variance(self) -> np.ndarray:
         """This measurement's noise variances [m^2/s^2, rad^2/s^2, rad^2/s^2]."""
@@ -406,7 +428,7 @@ class RegularizedParticleFilter:
         resampled, acceptance = False, 0.0
         w = np.empty(self.n)
         if usable.any():
-            loglik = self.likelihood.log_likelihood(ps.values[:, :3], y, self._scale)
+            loglik = self.likelihood.log_likelihood(self._observed()[:, :3], y, self._scale)
             if self.health.update(float(loglik.max()), int(usable.sum())):
                 self._widen = self.wide_prior is not None
             n_eff = kernels.reweight(ps.log_weights, loglik, w)
@@ -448,26 +470,37 @@ class RegularizedParticleFilter:
         idx = self.resampler.resample(w, self._rng)
         values = take_rows(ps.values, idx)
         ps.log_weights = np.zeros(self.n)
+        ring = self.ring
+        # (with ring windows a particle's reading is its past's mean, which a jitter of
+        # its speeds now moves by as much)
+        offset = None if self._obs is None else self._obs[idx] - values[:, :3]
+        if ring is not None:
+            ring.take(idx)
         if self.regulariser is None:
             ps.values = values
+            self._obs = None
             return 0.0
         proposals = self.regulariser.regularise(values, S, self._rng)
         allowed = self._allowed
         if self.move is None:
             keep = allowed(proposals)
             ps.values = np.ascontiguousarray(np.where(keep[:, None], proposals, values))
-            return float(keep.mean())
+            accepted = keep
+        else:
+            density = getattr(self._active_prior, "log_density", None)  # (a uniform one: flat)
 
-        density = getattr(self._active_prior, "log_density", None)   # (a uniform one: flat)
+            def log_target(x):
+                seen = x[:, :3] if offset is None else x[:, :3] + offset
+                out = self.likelihood.log_likelihood(seen, y, self._scale)
+                return out if density is None else out + density(x)
 
-        def log_target(x):
-            out = self.likelihood.log_likelihood(x[:, :3], y, self._scale)
-            return out if density is None else out + density(x)
-
-        # The resampled particles' own likelihood is their parents' (same states).
-        current = loglik[idx] if density is None else loglik[idx] + density(values)
-        ps.values, accepted = self.move.move(values, proposals, log_target, self._rng,
-                                             log_target_current=current, allowed=allowed)
+            # The resampled particles' own likelihood is their parents' (same states).
+            current = loglik[idx] if density is None else loglik[idx] + density(values)
+            ps.values, accepted = self.move.move(values, proposals, log_target, self._rng,
+                                                 log_target_current=current, allowed=allowed)
+        if ring is not None:
+            ring.shift(ps.values[:, 1:3] - values[:, 1:3])
+        self._obs = None
         return float(accepted.mean())
 
     def _allowed(self, values: np.ndarray) -> np.ndarray:

@@ -9,7 +9,9 @@ sensor.  Each run is set beside the fault-free run of the same controller,
 road and seed with the ideal brake; the worst seed counts.  The controllers
 have their fault handling (``control/fault_handling.py``) unless the label says
 ``-fh`` (DCEE without it: the state before it was built); DCEE is told of the
-brake (its default) unless the label says ``-untold``.
+brake (its default) unless the label says ``-untold``; ``dcee-windows`` is DCEE
+weighing each particle by its own mean over a toothed ring's interval
+(``ring_windows``), run only where that differs: with toothed rings.
 
 :func:`short_matrix` is the few rows that ``dcee-abs reproduce`` prints.
 """
@@ -43,7 +45,12 @@ CLEAN_CASES = ((None, "ideal"), (None, "hydraulic"), (TOOTHED, "ideal"), (TOOTHE
 
 #: Controllers of the study by label: a registered name and its settings.
 VARIANTS = {"dcee-untold": ("dcee", {"model_actuator": False}),
-            "dcee-fh": ("dcee", {"fault_handling": False})}
+            "dcee-fh": ("dcee", {"fault_handling": False}),
+            "dcee-windows": ("dcee", {"ring_windows": True})}
+#: Fault-free cases of the variants that differ from DCEE in some cases only (with
+#: the fault-free ideal runs they are set beside); no fault runs for them.
+ONLY_CASES = {"dcee-untold": ((None, "ideal"), (None, "hydraulic"), (TOOTHED, "hydraulic")),
+              "dcee-windows": ((None, "ideal"), (TOOTHED, "ideal"), (TOOTHED, "hydraulic"))}
 
 
 def _sensors(fault):
@@ -74,11 +81,10 @@ def jobs_for(controllers, seeds):
     """Every run of the matrix, ``(controller, road, seed, case, brake)``."""
     jobs = []
     for c in controllers:
-        clean = (CLEAN_CASES if c != "dcee-untold" else
-                 ((None, "ideal"), (None, "hydraulic"), (TOOTHED, "hydraulic")))
+        clean = ONLY_CASES.get(c, CLEAN_CASES)
         jobs += [(c, road, seed, case, act) for case, act in clean
                  for road in CLEAN_ROADS for seed in seeds]
-        if c != "dcee-untold":                 # (with the ideal brake: the same as dcee)
+        if c not in ONLY_CASES:              # (with the paper's sensors: the same as dcee)
             jobs += [(c, road, seed, f, "ideal") for f in FAULTS
                      for road in FAULT_ROADS for seed in seeds]
     return jobs
