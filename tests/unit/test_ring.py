@@ -81,17 +81,17 @@ def test_the_true_wheel_s_mean_over_a_reading_s_window_is_the_reading():
     the window ends half a period before the reading came, so the true wheel's mean
     over it is the reading to within the acceleration times half a period (where in its
     period the edge fell), against a reading that is up to 1.5 intervals behind the
-    wheel now.  The exception is the first overdue bound of an interval (the next edge
-    a period late), which its readings cannot tell from an edge: taken for a mean, it
-    is off by at most the acceleration times an interval (2 of the 115 periods here)."""
+    wheel now.  A lower reading whose interval is at least the time since the last one
+    came may be a first overdue bound, which its readings cannot tell from an edge: it
+    is taken for a bound in the period it comes, and for a mean once held into a second
+    (a bound changes every period)."""
     out = _windows_of(60.0 - 300.0 * np.arange(120) * DT)
     errs = np.array([abs(seen - x) for x, win, seen, _ in out[5:]
                      if win is not None and not win.bound])
     behind = [abs(x - wk) for x, win, _, wk in out[5:]]
-    assert len(errs) > 100
-    assert np.mean(errs <= 300.0 * 0.5 * DT + 1e-9) >= 0.97
-    assert max(errs) <= 300.0 * PITCH / 25.0
-    assert np.median(errs) < 0.15 * np.median(behind)
+    assert len(errs) > 80
+    assert max(errs) <= 300.0 * 0.5 * DT + 1e-9
+    assert np.median(errs) < 0.1 * np.median(behind)
 
 
 def test_an_overdue_reading_is_a_bound_the_true_wheel_keeps_to():
@@ -113,3 +113,19 @@ def test_an_overdue_reading_is_a_bound_the_true_wheel_keeps_to():
     x = bounds[-1][0]
     assert lone.observed(values, np.array([0.0, x, x]),
                          [None, RingWindow(0.0005, PITCH / x, True), None])[0, 1] == 30.0
+
+
+def test_a_lower_reading_is_a_bound_only_in_the_period_it_comes_unless_it_moves_on():
+    ring = RingReadingVariance(48, DT, 0.5)
+    ring.variance(0.000, 40.0)
+    ring.variance(0.003, 38.0)             # lower, and one tooth over more than 3 ms
+    assert ring.window(0.003, 38.0).bound
+    ring.variance(0.004, 38.0)             # held: it was an edge's mean
+    held = ring.window(0.004, 38.0)
+    assert not held.bound and held.end_age == pytest.approx(1.5 * DT)
+    ring.variance(0.005, 60.0)             # higher: an edge's
+    assert not ring.window(0.005, 60.0).bound
+    grown = PITCH / (PITCH / 60.0 + DT)     # one more period without an edge: the bound grows
+    ring.variance(0.006, grown)
+    assert ring.window(0.006, grown).bound and ring.window(0.006, grown).end_age == 0.0
+    assert ring.window(0.007, 0.0) is None and ring.window(0.008, np.nan) is None

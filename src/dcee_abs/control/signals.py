@@ -231,7 +231,10 @@ class RingReadingVariance:
             return False
         grow = self.pitch / speed - self.pitch / last
         since = t - self._t_last
-        return abs(grow - since) <= 1e-9
+        if abs(grow - since) <= 1e-9:
+            return True
+        # (a first bound: one tooth over at least the time since the last reading came)
+        return self.pitch / speed >= since - 1e-9
 
     def window(self, t: float, speed: float):
         """Where the reading ``speed`` [rad/s] at ``t`` [s] was true, after
@@ -242,8 +245,10 @@ class RingReadingVariance:
         reading or a standing wheel (read as it is)."""
         if not (math.isfinite(speed) and speed > 0.0):
             return None
-        late = 0.0 if self._bound else 0.5 * self.dt       # (a bound's interval ends as it comes)
-        return RingWindow((t - self._t_last) + late, self.pitch / speed, self._bound)
+        # (a bound changes every period: a reading held into a second one was an edge's)
+        bound = self._bound and t - self._t_last < 0.5 * self.dt
+        late = 0.0 if bound else 0.5 * self.dt       # (a bound's interval ends as it comes)
+        return RingWindow((t - self._t_last) + late, self.pitch / speed, bound)
 
     def window_variance(self, t: float, speed: float) -> float:
         """The variance [rad^2/s^2] of the reading ``speed`` as the mean over its
