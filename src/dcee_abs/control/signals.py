@@ -224,8 +224,10 @@ class RingReadingVariance:
         the time since the last edge, rather than a mean between two edges: a
         bound's interval grows by just the time between readings (tested before
         the last reading is replaced).  The first bound after an edge cannot be
-        told from an edge by its readings alone, and is taken for one (its
-        window a period late)."""
+        told from an edge by its readings alone: any lower reading whose interval
+        is at least the time since the last one came may be one, and is taken for
+        a bound (:meth:`window` takes it for a mean once it is held into a second
+        period, which a bound never is)."""
         last = self._last
         if not (speed > 0.0 and last > 0.0 and speed < last):
             return False
