@@ -126,3 +126,17 @@ def test_after_ice_to_dry_the_torque_climbs_to_dry_within_half_a_second():
     reached = t[int(np.argmax((t > change) & (s["torque"] >= 2000.0)))]
     assert m.stopped and m.wheel_lock_longest_s <= 0.1
     assert reached - change <= 0.5
+
+
+@pytest.mark.slow
+def test_on_a_sharp_world_curve_repeated_resets_take_the_wide_prior_within_a_second():
+    """B 26, C 1.86 (past the first prior's C <= 1.6), seed 1: the worst run of the
+    world campaign at 0.9.9 (1.516 of the oracle's distance).  Its filter was reset
+    17 times, ten of them within one second, before the lost monitor took the wide
+    prior at 2.5 s; since 0.9.10 four resets within a second take it."""
+    r = _run("26.2359,1.86128,0.927807,-7.44944", seed=1)
+    s, m = r.signals, r.metrics
+    assert m.stopped and m.wheel_lock_longest_s <= 0.1
+    widened = s["est_diag_widened"]
+    assert widened.max() == 1.0 and s["time"][int(np.argmax(widened > 0))] < 1.0
+    assert m.distance_ratio < 1.40             # 1.538 of the bound at 0.9.9

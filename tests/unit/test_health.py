@@ -8,6 +8,7 @@ import pytest
 from dcee_abs import simulate
 from dcee_abs.control.dcee import DCEEController
 from dcee_abs.estimation import LostMonitor
+from dcee_abs.estimation.prior import LOW_FRICTION_PRIOR as LOW
 
 
 def test_the_monitor_by_hand():
@@ -53,3 +54,54 @@ def test_by_default_the_wide_prior_is_on_with_the_front_brakes_only(brakes, wide
     r = simulate(DCEEController(particles=300), "12,1.5,0.1,0.5", 8.0, seed=1, t_max=1.0,
                  brakes=brakes)
     assert bool(r["est_diag_widened"][-1] == 1.0) is widens
+
+
+class _ResetsAt:
+    """A retrogressive trigger that fires at the given updates."""
+
+    needs_P = False
+
+    def __init__(self, updates):
+        self.updates, self.k = set(updates), 0
+
+    def reset(self):
+        self.k = 0
+
+    def fires(self, P, **_):
+        self.k += 1
+        return self.k in self.updates
+
+
+def _widened_after(resets, **kw):
+    """Run a filter on a rolling wheel with resets at ``resets`` (updates); the
+    ``widened`` diagnostic at each update."""
+    from dcee_abs.estimation import RegularizedParticleFilter
+    from dcee_abs.estimation.prior import WORLD_PRIOR
+    f = RegularizedParticleFilter(n=200, trigger=_ResetsAt(resets), wide_prior=WORLD_PRIOR, **kw)
+    rng = np.random.default_rng(0)
+    y = np.array([20.0, 20.0 / 0.29, 20.0 / 0.29])
+    f.reset(y, rng)
+    out = []
+    for _ in range(max(resets) + 3):
+        f.step(y, 0.0)
+        out.append(f.diagnostics["widened"])
+    return np.array(out)
+
+
+def test_four_resets_within_a_second_take_the_wide_prior():
+    """No belief the prior holds lasts: the road is outside it (0.9.10)."""
+    w = _widened_after([100, 300, 500, 700])
+    assert w[700] == 1.0 and w[699] == 0.0          # at the update after the fourth
+    assert _widened_after([100, 300, 500]).max() == 0.0
+    assert _widened_after([100, 450, 800, 1150, 1500]).max() == 0.0   # 0.35 s apart
+    assert _widened_after([100, 300, 500, 700], widen_resets=None).max() == 0.0
+    with pytest.raises(ValueError, match="widen_resets"):
+        _widened_after([1], widen_resets=1)
+
+
+def test_the_low_friction_prior_s_resets_count_anew():
+    """The switch to the low-friction prior is itself a reset and starts a new count:
+    three resets before it and one after do not widen; four after do."""
+    kw = dict(low_friction_prior=LOW, low_friction_D=10.0, low_friction_time=0.2)
+    assert _widened_after([50, 100, 150, 400], **kw).max() == 0.0
+    assert _widened_after([50, 100, 150, 400, 500, 600, 700], **kw)[-1] == 1.0

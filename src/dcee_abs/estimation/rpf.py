@@ -190,6 +190,20 @@ class RegularizedParticleFilter:
         a glitch.  None: no gate.
     gate_run : int
         Longest run of rejected samples of one component [-].
+    ring : RingHistory, optional
+        Each particle's recent wheel speeds, to weigh toothed-ring readings as
+        the particle's own means over their tooth intervals (``step``'s
+        ``windows``; :mod:`~dcee_abs.estimation.ring`).  None (default): every
+        reading is compared with the speeds now.
+    widen_resets : int or None
+        With a ``wide_prior``: this many retrogressive resets within
+        ``widen_window`` take it, as being lost does (0.9.10): no belief the
+        prior holds lasts, so the road is outside it (on the paper's roads at
+        most one reset comes in any second; on the sharpest world curves, C
+        above 1.8, up to ten).  The switch to the low-friction prior is not
+        counted, and the count starts again under it.  None: off.
+    widen_window : float
+        The time those resets must come within [s].
     """
 
     name = "rpf"
@@ -207,7 +221,8 @@ class RegularizedParticleFilter:
                  low_friction_prior: UniformPrior | MixturePrior | None = None,
                  low_friction_D: float = 0.45, low_friction_time: float = 0.1,
                  gate: float | None = 6.0, gate_run: int = 3,
-                 ring: RingHistory | None = None) -> None:
+                 ring: RingHistory | None = None,
+                 widen_resets: int | None = 4, widen_window: float = 1.0) -> None:
         check_particle_count(n)
         if gate is not None and not gate > 0:
             raise ValueError(f"gate {gate!r} must be > 0 standard deviations or None")
@@ -249,6 +264,13 @@ class RegularizedParticleFilter:
         self.low_friction_prior = low_friction_prior
         self.low_friction_D = float(low_friction_D)
         self._low_run = max(1, round(low_friction_time / dt))   # updates in a row
+        if widen_resets is not None and (isinstance(widen_resets, bool) or
+                                         int(widen_resets) != widen_resets or widen_resets < 2):
+            raise ValueError(f"widen_resets {widen_resets!r} must be an integer >= 2 or None")
+        if not (widen_window > 0 and math.isfinite(widen_window)):
+            raise ValueError(f"widen_window {widen_window!r} s must be > 0 and finite")
+        self.widen_resets = None if widen_resets is None else int(widen_resets)
+        self._reset_span = max(1, round(widen_window / dt))     # updates
         self._active_prior = self.prior
         self.particles: ParticleSet | None = None
         self._post: Posterior | None = None
@@ -286,6 +308,8 @@ class RegularizedParticleFilter:
         self._reset_requested = False
         self._active_prior = self.prior
         self._widen = False
+        self._k = 0                                # updates since the first measurement
+        self._reset_at: list[int] = []             # updates at which the last resets came
         self._low = False
         self._low_for = 0                          # updates in a row with E[D] below the line
         self._missing = 0
@@ -345,23 +369,39 @@ class RegularizedParticleFilter:
             P = self.tracking_error_variance(ps.values, self._w)
         reset = self._reset_requested
         self._reset_requested = False
+        switched = False
         if self._widen and self._active_prior is not self.wide_prior:
             self._active_prior = self.wide_prior       # lost: look where the world is
             self.health.reset()
             reset = True
         elif self._low and self._active_prior is self.prior:
             self._active_prior = self.low_friction_prior   # low grip: look where stiff tyres are
-            reset = True
+            self._reset_at.clear()                     # (the new prior's resets count anew)
+            reset = switched = True
         if not reset and self.trigger is not None:
             reset = self.trigger.fires(
                 P, values=ps.values if self._obs is None else self._obs, weights=self._w,
                 y=np.asarray(y, dtype=float), variance=self._variance())
+        self._k += 1
+        if reset and not switched:
+            self._count_reset()
         if reset:
             ps.values[:, 3:] = self._active_prior.sample_params(self.n, self._rng)
             ps.log_weights[:] = 0.0
             self._w = np.full(self.n, 1.0 / self.n)
             self._resets += 1
         return self._update(np.asarray(y, dtype=float), P=P, reset=reset)
+
+    def _count_reset(self) -> None:
+        """Take the wide prior (at the next update) once ``widen_resets`` resets have
+        come within ``widen_window``: no belief the prior holds lasts, so the road is
+        outside it."""
+        if self.widen_resets is None or self.wide_prior is None:
+            return
+        self._reset_at = [k for k in self._reset_at if self._k - k < self._reset_span]
+        self._reset_at.append(self._k)
+        if len(self._reset_at) >= self.widen_resets and self._active_prior is not self.wide_prior:
+            self._widen = True
 
     def request_reset(self) -> None:
         """Ask for retrogressive resampling (Alg. 2) at the next measurement.
