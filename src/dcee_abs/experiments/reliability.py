@@ -84,7 +84,7 @@ def jobs_for(controllers, seeds):
         clean = ONLY_CASES.get(c, CLEAN_CASES)
         jobs += [(c, road, seed, case, act) for case, act in clean
                  for road in CLEAN_ROADS for seed in seeds]
-        if c not in ONLY_CASES:              # (with the paper's sensors: the same as dcee)
+        if c not in ONLY_CASES:              # (their fault runs would be DCEE's)
             jobs += [(c, road, seed, f, "ideal") for f in FAULTS
                      for road in FAULT_ROADS for seed in seeds]
     return jobs
@@ -157,7 +157,8 @@ def main(argv=None) -> int:
              "fault-free case, in how many runs it declared one (a false alarm). Longest "
              "fallback: the longest time any run braked on the handler's fallback. The worst "
              "of the roads and seeds is shown; `-fh`: without fault handling; `-untold`: DCEE "
-             "not told of the brake.", ""]
+             "not told of the brake; `dcee-windows`: DCEE weighing toothed-ring readings as "
+             "each particle's interval means (`ring_windows`).", ""]
     lines += [table(HEADER, rows_of(got, args.controllers, seeds)), ""]
     write_lines(args.out, lines)
     return 0
