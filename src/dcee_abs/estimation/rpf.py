@@ -380,8 +380,8 @@ class RegularizedParticleFilter:
             reset = switched = True
         if not reset and self.trigger is not None:
             reset = self.trigger.fires(
-                P, values=ps.values if self._obs is None else self._obs, weights=self._w,
-                y=np.asarray(y, dtype=float), variance=self._variance())
+                P, values=self._observed(), weights=self._w, y=np.asarray(y, dtype=float),
+                variance=self._variance())
         self._k += 1
         if reset and not switched:
             self._count_reset()
