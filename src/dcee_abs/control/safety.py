@@ -41,9 +41,15 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   of its largest value: on a curve whose peak lies at a slip of 0.02 (C near
   2, friction collapsing behind it) ending a release at a fixed slip of 0.15
   (as this guard first did) left the wheel behind the peak for good.  The
-  slip where ``mu`` was largest is remembered: the floor acts only below it, a
-  release begins already at twice it (never later than ``slip_release``), and
-  the fallback holds at most 0.8 times it.  A release that lasted
+  slip where ``mu`` was largest is remembered (the least of the lessons within
+  ``peak_memory``): a release begins already at twice it (never later than
+  ``slip_release``), the floor acts only below it (and below ``slip_recover``),
+  and the fallback holds at most 0.8 times it.  (Before 0.9.11 the start was
+  also held to twice ``slip_recover``, so that any lesson started the next
+  release at a slip of 0.1 or less: on the flat ice curve
+  ``7.07074,1.36026,0.0682975,-5.40761``, peak at 0.145, the guard released in
+  the stable range every 0.15 s, at 1.097 of the oracle's distance in
+  ``docs/results/robustness_world60_0.9.10.md``.)  A release that lasted
   ``learn_time`` or more with ``mu`` rising to its end teaches the same: the
   wheel spun up slowly (a friction below about 0.16 behind the peak), and the
   peak lies at or below the slip where it ended.  What was learnt is forgotten
@@ -52,7 +58,10 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   got better, and a peak learnt on ice would make the guard release in dry's
   working range).  That last is counted (``guard_gripped``): a sign, from the
   wheel alone, that the road changed for the better, which DCEE passes to its
-  filter as a reset (0.9.9).
+  filter as a reset (0.9.9).  The re-apply ceiling of the last release goes only
+  then, not with a peak forgotten by age (before 0.9.11 it went with it, and on
+  ice DCEE, asking +400 N m a period, reached 3000 N m within 7 ms of a
+  forgotten peak).
 * **Floor.** Outside a release, and while the slip is within ``slip_recover``
   (or within the slip of the peak the wheel has shown, if that is less),
   the torque is at least ``floor_friction`` times the front tyre's static load
@@ -218,6 +227,7 @@ class LockGuard:
         self._gripped = 0                          # times the road gripped past it
         self._peak_slip = self.slip_recover       # slip below which the floor may act
         self._start_slip = self.slip_release      # slip that starts a release
+        self._shown_slip = math.inf               # slip of the peak the wheel showed
         self._peak_seen_t = math.inf              # when the wheel last showed its peak
         self._peak_mu = math.inf                  # the friction it showed there [-]
         self.diagnostics = dict.fromkeys(self.fields, 0.0)
@@ -234,9 +244,12 @@ class LockGuard:
         gripped = not self._releasing and sc.mu > 2.0 * self._peak_mu + 0.1   # (False: inf)
         self._gripped += int(gripped)
         if gripped or (not self._releasing and t - self._peak_seen_t > self.peak_memory):
-            # the road has changed (it grips better), or may have: forget
+            # the road has changed (it grips better), or may have: forget the peak; the
+            # ceiling of the last release only when it grips better (it grows anyway)
             self._peak_slip, self._start_slip = self.slip_recover, self.slip_release
-            self._peak_seen_t = self._peak_mu = self._ceiling = math.inf
+            self._peak_seen_t = self._peak_mu = self._shown_slip = math.inf
+            if gripped:
+                self._ceiling = math.inf
             self._slow = False
         if self._slow and not self._releasing and t - self._slow_t > self.peak_memory:
             self._slow = False             # a slow release is forgotten as a lesson is
@@ -278,8 +291,9 @@ class LockGuard:
                     if over_the_peak or (t - self._release_t >= self.learn_time
                                          and self._rose_to_the_end()):
                         # the wheel has shown where the peak is (or that it is nearer)
-                        self._peak_slip = min(self._peak_slip, -self._kappa_at_max)
-                        self._start_slip = min(self.slip_release, 2.0 * self._peak_slip)
+                        self._shown_slip = min(self._shown_slip, -self._kappa_at_max)
+                        self._peak_slip = min(self._peak_slip, self._shown_slip)
+                        self._start_slip = min(self.slip_release, 2.0 * self._shown_slip)
                         self._peak_seen_t, self._peak_mu = t, self._mu_max
                         self._lessons += 1
                     ceiling = self.hold_factor * self._u_start
