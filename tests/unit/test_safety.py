@@ -174,6 +174,36 @@ def test_a_peak_forgotten_by_age_leaves_the_last_release_s_ceiling():
     assert g.apply(meas(k + 1500, 20.0, -0.02, 0.5 * ceiling), 3000.0) <= ceiling + 1e-9
 
 
+def test_a_better_road_is_told_after_a_peak_forgotten_by_age():
+    """The friction a lesson showed outlives its peak's slip: 1.5 s after the lesson on
+    ice a wheel that carries 1500 N m at slip 0.05 is a better road, counted as such
+    (DCEE resets its filter on it), and the ceiling goes."""
+    g, k, u = learnt_on_ice()
+    for j in range(k, k + 1500):                # the ice's own friction, then forgotten
+        u = g.apply(meas(j, 20.0, -0.02, 100.0), 100.0)
+    assert not np.isfinite(g._peak_seen_t)
+    k += 1500
+    for j in range(k, k + 300):                 # dry
+        u = g.apply(meas(j, 20.0, -0.05, 1500.0), 2900.0)
+    assert g.diagnostics["guard_gripped"] == 1.0 and u == 2900.0
+
+
+def test_a_release_begun_at_no_torque_reapplies_up_to_what_the_tyre_carried():
+    """A wheel deep in slip after the controller had already cut its torque: the
+    release begins at 0 N m, and its ceiling starts at the torque the tyre showed while
+    the wheel spun up, not at the floor (before 0.9.11 it started
+    at the floor, 41 N m, and from ice to dry after 15 m took half a second to reach
+    dry's torque: 1.164 of the oracle's distance)."""
+    g = guard()
+    for k in range(60):                         # no torque, the slip deepening
+        g.apply(meas(k, 20.0, -0.02 - 0.006 * k, 0.0), 0.0)
+    assert g.diagnostics["guard_release"] == 1.0 and g._u_start == 0.0
+    k, u = ice_spin_up(g, 60, curve=(12.0, 1.5, 0.1, 0.5), slip0=-0.4)   # the campaigns' ice
+    carried = g._mu_max * VEH.R * g._sc.load_at_friction(g._mu_max)
+    assert carried > 2.0 * g._floor             # (the premise: the tyre showed grip)
+    assert g._ceiling == pytest.approx(carried, rel=1e-12)
+
+
 def test_a_peak_shown_past_a_slip_of_0_15_starts_no_release_in_the_stable_range():
     """On a flat ice curve (peak friction 0.068 at slip 0.145) a release from slip 0.5
     shows its peak well past 0.05 (about 0.13: the 10 Hz friction estimate lags the

@@ -28,7 +28,11 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   ``docs/robustness.md``).  It starts at
   ``hold_factor`` times the torque at which the release began, or, if less, at
   ``reapply_margin`` times the torque the tyre showed it can carry while the
-  wheel spun up (the largest ``mu`` of the release after its lowest, below).
+  wheel spun up (the largest ``mu`` of the release after its lowest, below).  A
+  release begun at no torque (at most the floor: the controller had cut it before
+  the slip showed) starts at the torque the tyre showed (0.9.11: before, at the
+  floor, and from ice to dry after 15 m the ceiling took half a second to reach
+  dry's torque).
   On a curve whose friction collapses behind a peak at a
   small slip (ice, C near 2) a controller that jumps back to its old torque
   drives the wheel straight back to where it holds 0.01 of friction and takes
@@ -244,12 +248,13 @@ class LockGuard:
         gripped = not self._releasing and sc.mu > 2.0 * self._peak_mu + 0.1   # (False: inf)
         self._gripped += int(gripped)
         if gripped or (not self._releasing and t - self._peak_seen_t > self.peak_memory):
-            # the road has changed (it grips better), or may have: forget the peak; the
-            # ceiling of the last release only when it grips better (it grows anyway)
+            # the road has changed (it grips better), or may have: forget where the peak
+            # was; the ceiling, and the friction that tells a better road, only when it
+            # grips better (the ceiling grows anyway)
             self._peak_slip, self._start_slip = self.slip_recover, self.slip_release
-            self._peak_seen_t = self._peak_mu = self._shown_slip = math.inf
+            self._peak_seen_t = self._shown_slip = math.inf
             if gripped:
-                self._ceiling = math.inf
+                self._ceiling = self._peak_mu = math.inf
             self._slow = False
         if self._slow and not self._releasing and t - self._slow_t > self.peak_memory:
             self._slow = False             # a slow release is forgotten as a lesson is
@@ -298,9 +303,14 @@ class LockGuard:
                         self._lessons += 1
                     ceiling = self.hold_factor * self._u_start
                     if math.isfinite(self._mu_max) and self.reapply_margin is not None:
-                        ceiling = min(ceiling, self.reapply_margin * self._mu_max
-                                      * self._ctx.vehicle.R * sc.load_at_friction(self._mu_max))
-                    # (never below the floor: a release begun at no torque starts there)
+                        carried = (self._mu_max * self._ctx.vehicle.R
+                                   * sc.load_at_friction(self._mu_max))
+                        if self._u_start <= self._floor:
+                            # begun at no torque (the controller had cut it): the tyre's
+                            # torque is the only measure of what it carries
+                            ceiling = carried
+                        ceiling = min(ceiling, self.reapply_margin * carried)
+                    # (never below the floor)
                     self._ceiling = max(ceiling, self._floor)
                 else:
                     u = min(u, self.release_factor * measurement.u_prev)
