@@ -207,15 +207,16 @@ def test_a_release_begun_at_no_torque_reapplies_up_to_what_the_tyre_carried():
 def test_a_peak_shown_past_a_slip_of_0_15_starts_no_release_in_the_stable_range():
     """On a flat ice curve (peak friction 0.068 at slip 0.145) a release from slip 0.5
     shows its peak well past 0.05 (about 0.13: the 10 Hz friction estimate lags the
-    spin-up): the next release begins at twice that slip, not at twice 0.05 (before 0.9.11 every lesson was taken below
-    the floor's 0.05, and the guard released this wheel at 0.1, short of its peak);
-    the floor still acts only below 0.05."""
+    spin-up): the next release begins at twice that slip, not at twice 0.05 (before
+    0.9.11 every lesson was taken below the floor's 0.05, and the guard released this
+    wheel at 0.1, short of its peak); the floor still acts only below 0.05."""
     g = guard()
     for k in range(60):
         g.apply(meas(k, 20.0, -0.02 - 0.006 * k, 2000.0), 2000.0)
     k, u = ice_spin_up(g, 60, curve=(7.07, 1.36, 0.0683, -5.41), slip0=-0.5)
     assert g.diagnostics["guard_lessons"] == 1.0
-    assert 0.1 < g._shown_slip <= 0.145 and g._start_slip == pytest.approx(min(0.3, 2 * g._shown_slip))
+    assert 0.1 < g._shown_slip <= 0.145
+    assert g._start_slip == pytest.approx(min(0.3, 2 * g._shown_slip))
     assert g._peak_slip == pytest.approx(0.05)
     for j in range(k, k + 40):                  # slip 0.15: near the peak, no release
         g.apply(meas(j, 20.0, -0.15, u), u)

@@ -229,8 +229,6 @@ class LockGuard:
         self._releases = 0
         self._lessons = 0                          # releases that showed the peak
         self._gripped = 0                          # times the road gripped past it
-        self._peak_slip = self.slip_recover       # slip below which the floor may act
-        self._start_slip = self.slip_release      # slip that starts a release
         self._shown_slip = math.inf               # slip of the peak the wheel showed
         self._peak_seen_t = math.inf              # when the wheel last showed its peak
         self._peak_mu = math.inf                  # the friction it showed there [-]
@@ -251,7 +249,6 @@ class LockGuard:
             # the road has changed (it grips better), or may have: forget where the peak
             # was; the ceiling, and the friction that tells a better road, only when it
             # grips better (the ceiling grows anyway)
-            self._peak_slip, self._start_slip = self.slip_recover, self.slip_release
             self._peak_seen_t = self._shown_slip = math.inf
             if gripped:
                 self._ceiling = self._peak_mu = math.inf
@@ -297,8 +294,6 @@ class LockGuard:
                                          and self._rose_to_the_end()):
                         # the wheel has shown where the peak is (or that it is nearer)
                         self._shown_slip = min(self._shown_slip, -self._kappa_at_max)
-                        self._peak_slip = min(self._peak_slip, self._shown_slip)
-                        self._start_slip = min(self.slip_release, 2.0 * self._shown_slip)
                         self._peak_seen_t, self._peak_mu = t, self._mu_max
                         self._lessons += 1
                     ceiling = self.hold_factor * self._u_start
@@ -340,6 +335,17 @@ class LockGuard:
                             "guard_lessons": float(self._lessons),
                             "guard_gripped": float(self._gripped)}
         return u
+
+    @property
+    def _peak_slip(self) -> float:
+        """Slip below which the floor may act [-]: the peak's shown, at most ``slip_recover``."""
+        return min(self.slip_recover, self._shown_slip)
+
+    @property
+    def _start_slip(self) -> float:
+        """Slip that starts a release above ``lock_speed`` [-]: twice the peak's shown, at
+        most ``slip_release``."""
+        return min(self.slip_release, 2.0 * self._shown_slip)
 
     def _fallback_torque(self, sc) -> float:
         """The fallback's torque [N m]: the baselines' slip law holding ``fallback_slip``,
