@@ -356,3 +356,53 @@ def test_told_of_a_hydraulic_brake_dcee_judges_torques_as_they_arrive():
     # from rest: the command is held 3 periods, the first two of them dead time
     lag = 1 - math.exp(-1e-3 / 0.01)
     assert np.allclose(arriving, np.array([0.0, 1000.0, 2000.0]) * 0.5 * lag)
+
+
+# ---------------------------------------------------------------- the held peak
+@pytest.mark.parametrize("bad", [0.0, -0.05, float("nan"), float("inf")])
+def test_a_bad_held_peak_time_constant_is_named(bad):
+    with pytest.raises(ValueError, match="held_peak"):
+        DCEEController(held_peak=bad)
+
+
+def _posterior_at(spread, curve=DRY.coefficients, n=4000, U=20.0, kappa=-0.1):
+    """A posterior of ``n`` equally weighted particles on one curve whose front slips
+    have standard deviation ``spread`` about ``kappa``."""
+    from dcee_abs.estimation.particles import ParticleSet
+    from dcee_abs.estimation.rpf import Posterior
+    rng = np.random.default_rng(3)
+    k = kappa + spread * rng.standard_normal(n)
+    v = np.tile(np.array([U, 0.0, U / VEH.R, *curve]), (n, 1))
+    v[:, 1] = U * (1 + k) / VEH.R
+    w = np.full(n, 1.0 / n)
+    return Posterior(v, w, ParticleSet(v, np.log(w)))
+
+
+def test_the_posterior_reports_its_front_slip_spread():
+    for spread in (0.0, 0.003, 0.02):
+        post = _posterior_at(spread)
+        assert post.front_slip_std(VEH.R) == pytest.approx(spread, rel=0.03, abs=1e-12)
+
+
+def test_the_held_share_follows_the_slip_spread_through_its_low_pass():
+    """The share is held_peak_share of the posterior mean's curve at the spread, which
+    a step in the spread reaches through a first-order low-pass: 63 % of the way after
+    one time constant (50 periods of 1 ms)."""
+    from dcee_abs.road.tyre import held_peak_share
+    sharp = (21.4613, 1.84502, 1.14154, -14.6381)
+    from dcee_abs.control.dcee import HELD_PEAK_TIME
+    c = DCEEController(particles=200, held_peak=HELD_PEAK_TIME)
+    c.reset(ControlContext(VEH, 1e-3, VEH.brake_torque_max, np.random.default_rng(0)))
+    assert c._held_share(_posterior_at(0.0, sharp)) == 1.0      # (the first spread: none)
+    step = 0.01
+    for _ in range(50):
+        share = c._held_share(_posterior_at(step, sharp))
+    assert c._slip_spread == pytest.approx(step * (1 - (1 - 0.02) ** 50), rel=0.03)
+    assert share == pytest.approx(held_peak_share(sharp[0], sharp[1], sharp[3],
+                                                  c._slip_spread), rel=1e-9)
+
+
+def test_by_default_dcee_aims_at_the_whole_peak():
+    c = _ready()
+    assert c._held_share(_posterior_at(0.02)) == 1.0
+    assert c.diagnostics["held_share"] == 1.0

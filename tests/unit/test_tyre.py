@@ -85,3 +85,70 @@ def test_the_closed_form_peak_slip_is_where_a_fine_grid_finds_the_peak():
     assert magic_formula_peak_slip(*DRY.coefficients[:2], DRY.E, limit=0.5 * peak) == 0.5 * peak
     assert abs(magic_formula_peak_slip(*DRY.coefficients[:2], DRY.E, limit=2 * peak)
                - peak) < 1e-9
+
+
+# ---------------------------------------------------------------- the held peak
+SHARP = (21.4613, 1.84502, -14.6381)     # a pointed world curve: peak slip 0.025
+
+
+def _held_share_by_quadrature(B, C, E, sigma):
+    """The same quantity computed independently: adaptive quadrature of the Gaussian
+    average of eq. (8) on a fine grid of held slips, then the grid's best."""
+    from scipy.integrate import quad
+    from dcee_abs.road.tyre import magic_formula_peak_slip
+    peak = magic_formula_peak_slip(B, C, E)
+
+    def mean_mu(k):
+        f = lambda e: (float(magic_formula(k + e, B, C, 1.0, E))
+                       * np.exp(-0.5 * (e / sigma) ** 2) / (sigma * np.sqrt(2 * np.pi)))
+        return quad(f, -8 * sigma, 8 * sigma, points=[peak - k], limit=200)[0]
+
+    ks = np.linspace(0.3 * peak, 1.2 * peak, 901)
+    return max(mean_mu(k) for k in ks)
+
+
+@pytest.mark.parametrize("curve", [DRY.coefficients[:2] + (DRY.E,), SNOW.coefficients[:2]
+                                   + (SNOW.E,), SHARP], ids=["dry", "snow", "sharp"])
+@pytest.mark.parametrize("sigma", [0.002, 0.01])
+def test_the_held_peak_share_agrees_with_quadrature(curve, sigma):
+    """Within 1e-3: the 7-point rule and the 91 held slips are coarse only where the
+    error is 40 % of a pointed peak's slip (sharp, 0.01: 0.8406 against 0.8414)."""
+    from dcee_abs.road.tyre import held_peak_share
+    assert held_peak_share(*curve, sigma) == pytest.approx(
+        _held_share_by_quadrature(*curve, sigma), abs=1e-3 if sigma > 0.005 else 2e-4)
+
+
+def test_the_held_peak_share_is_one_without_error_and_falls_with_it():
+    from dcee_abs.road.tyre import held_peak_share
+    for curve in (DRY.coefficients[:2] + (DRY.E,), SHARP):
+        assert held_peak_share(*curve, 0.0) == 1.0
+        shares = [held_peak_share(*curve, s) for s in (1e-4, 0.002, 0.005, 0.01, 0.03)]
+        assert all(0 < s <= 1 for s in shares)
+        assert all(a > b for a, b in zip(shares, shares[1:]))
+        assert shares[0] > 0.9999
+
+
+def test_a_small_error_costs_half_the_peak_curvature_times_its_variance():
+    """For a smooth peak, E[mu(k + e)] = mu(k) + mu''(k) sigma^2 / 2 + O(sigma^4), so the
+    best held share is 1 + mu''(k*) sigma^2 / (2 D) to first order (dry, wet)."""
+    from dcee_abs.road import magic_formula_slope
+    from dcee_abs.road.tyre import held_peak_share, magic_formula_peak_slip
+    for s in (DRY, WET):
+        B, C, D, E = s.coefficients
+        k = magic_formula_peak_slip(B, C, E)
+        h = 1e-5
+        curv = (magic_formula_slope(k + h, B, C, 1.0, E)
+                - magic_formula_slope(k - h, B, C, 1.0, E)) / (2 * h)
+        sigma = 0.004
+        assert 1 - held_peak_share(B, C, E, sigma) == pytest.approx(-curv * sigma ** 2 / 2,
+                                                                    rel=0.05)
+
+
+def test_a_pointed_peak_is_held_for_less_than_a_broad_one():
+    """At the same slip error, the sharp world curve keeps a few per cent less of its
+    peak than the paper's dry curve keeps of its own."""
+    from dcee_abs.road.tyre import held_peak_share
+    sharp = held_peak_share(*SHARP, 0.005)
+    dry = held_peak_share(*DRY.coefficients[:2], DRY.E, 0.005)
+    assert dry > 0.999
+    assert sharp < 0.97

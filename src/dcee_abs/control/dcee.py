@@ -44,7 +44,7 @@ from ..estimation.ring import RingHistory
 from ..paper import DCEE_M, DCEE_SIGMA_F
 from ..road._kernels import slip
 from ..vehicle.actuator import IdealBrake, parse_actuator
-from ..road.tyre import U_FLOOR, magic_formula_peak_slip
+from ..road.tyre import U_FLOOR, held_peak_share, magic_formula_peak_slip
 from . import _kernels as kernels
 from .fault_handling import NO_FAULT_RECORD, FaultHandler, fault_handler, ring_teeth
 from .safety import LockGuard
@@ -63,6 +63,9 @@ DEFAULT_GAP_RESET = (0.15, 0.05)
 #: Prediction horizon: (fraction of the believed peak slip, most periods) (see
 #: ``horizon_fraction``, docs/dcee.md).
 DEFAULT_HORIZON = (0.25, 10)
+#: Time constant of the low-pass on the posterior's slip spread that sets the held
+#: peak (``held_peak``; off by default, measured in docs/robustness.md) [s].
+HELD_PEAK_TIME = 0.05
 
 
 #: The settings that make :class:`DCEEController` the paper's controller: no lock
@@ -70,7 +73,7 @@ DEFAULT_HORIZON = (0.25, 10)
 #: both since 0.9.0 (``docs/robustness.md``: off the paper's roads the paper's
 #: controller held wheels locked for seconds).
 PAPER_SETTINGS = {"guard": False, "wide_prior": False, "horizon_fraction": 0.0,
-                  "brake_horizon": False, "low_friction_prior": False}
+                  "brake_horizon": False, "low_friction_prior": False, "held_peak": None}
 #: Speed above which the told brake's lag extends the prediction horizon [m/s] (15 km/h;
 #: below it the wheel's time constant is so short that predicting 12 ms took most of
 #: the 1 ms budget, and the stop has less than a metre to go on dry).
@@ -250,6 +253,22 @@ class DCEEController:
         dry, wet, snow and dry->wet it stopped closer with the hydraulic brake
         and further with the ideal one (``docs/reliability.md``).  Needs fault
         handling; no effect with the paper's sensors.
+    held_peak : float or None
+        The peak of eq. (24)'s exploitation term becomes the part of it the wheel can
+        hold with the slip it knows: ``F*_bar`` times
+        :func:`~dcee_abs.road.tyre.held_peak_share` of the posterior mean's curve at
+        the posterior's front-slip spread, low-passed with this time constant [s]
+        (:data:`HELD_PEAK_TIME`, 0.05, is the value measured; 0.9.12).  On a broad
+        peak the share is within 0.1 % of one; on a pointed one (C near 2, E near
+        -15, peak slip 0.025) a few per cent lower, and DCEE holds the wheel left of
+        the peak, away from the fall past it.  Without it, on such a curve DCEE held
+        the peak torque itself, the wheel ran past the peak whenever the filter's slip
+        lagged (the slip's measurement noise is 0.6 of the peak slip per sample at
+        12 m/s), and every few tens of milliseconds the torque fell by 400-1600 N m
+        and climbed back.  None (the default): the paper's ``F*_bar``.  Off by
+        default because on 60 world surfaces it cut the worst run and the median
+        but not the 95th percentile, and on the paper's roads it cost up to 1 % on
+        snow (``docs/robustness.md``, 0.9.12).
     rear_friction_share : float
         With all four brakes (``ControlContext.brakes == "all"``): the rear
         axle's torque is this share of the front's, times the ratio of the axle
@@ -269,6 +288,7 @@ class DCEEController:
     needs_truth: ClassVar[bool] = False
     diagnostic_fields: ClassVar[tuple[str, ...]] = (
         "tau", "F_bar", "F_star_bar", "P", "J", "D_est", "kappa_est", "n_eff", "resets",
+        "held_share",
         *LockGuard.fields, *FaultHandler.fields)
 
     def __init__(self, particles: int = 2000, actions=DEFAULT_ACTIONS, M: int = DCEE_M,
@@ -285,7 +305,8 @@ class DCEEController:
                  fault_handling: FaultHandler | bool = True, gate: float | None = 6.0,
                  rear_friction_share: float = 1.0, horizon_fraction: float = DEFAULT_HORIZON[0],
                  horizon_max: int = DEFAULT_HORIZON[1], brake_horizon: bool = True,
-                 ring_extrapolation: bool = True, ring_windows: bool = False) -> None:
+                 ring_extrapolation: bool = True, ring_windows: bool = False,
+                 held_peak: float | None = None) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
             raise ValueError(f"actions {actions!r} must be two or more finite increments")
@@ -351,6 +372,9 @@ class DCEEController:
         self.brake_horizon = bool(brake_horizon)
         self.ring_extrapolation = bool(ring_extrapolation)
         self.ring_windows = bool(ring_windows)
+        if held_peak is not None and not (held_peak > 0 and math.isfinite(held_peak)):
+            raise ValueError(f"held_peak {held_peak!r} must be a time constant > 0 s or None")
+        self.held_peak = None if held_peak is None else float(held_peak)
         self._largest_step = float(np.max(np.abs(actions)))
         self.filter: RegularizedParticleFilter | None = None
         self._resampler = StratifiedResampler()
@@ -369,6 +393,8 @@ class DCEEController:
                 + ("" if self.ring_extrapolation else ", ring readings as they come")
                 + (", ring readings as each particle's interval means" if self.ring_windows
                    else "")
+                + ("" if self.held_peak is None else
+                   f", the peak held with the slip spread ({self.held_peak:g} s)")
                 + ("" if self.prior is None else f", prior {self.prior}")
                 + (", when lost the world box (front brakes only)" if self._wide_default else
                    ", no wide prior" if self.wide_prior is None else
@@ -383,13 +409,13 @@ class DCEEController:
     @property
     def diagnostics(self):
         if self._diag is None:
-            tau, F_bar, F_star_bar, P, J, post, n_eff, resets = self._last
+            tau, F_bar, F_star_bar, P, J, post, n_eff, resets, share = self._last
             mean = post.mean
             self._diag = {"tau": tau, "F_bar": F_bar, "F_star_bar": F_star_bar, "P": P, "J": J,
                           "D_est": float(mean[COL["D"]]),
                           "kappa_est": float(slip(mean[COL["omega_f"]], mean[COL["U"]],
                                                   self._ctx.vehicle.R, U_FLOOR)),
-                          "n_eff": n_eff, "resets": resets,
+                          "n_eff": n_eff, "resets": resets, "held_share": share,
                           **(self.guard.diagnostics if self.guard is not None
                              else dict.fromkeys(LockGuard.fields, 0.0)),
                           **(self.faults.diagnostics if self.faults is not None
@@ -443,6 +469,7 @@ class DCEEController:
         self._applied_rear = self._u_rear = 0.0
         self._rear_lp = (LowPassFilter(20.0, context.dt), LowPassFilter(100.0, context.dt))
         self._P: float | None = None
+        self._slip_spread: float | None = None    # (low-passed, for the held peak)
         self._gap_time = 0.0
         self._last_reset_t = 0.0
         self._gap_armed = True
@@ -493,7 +520,8 @@ class DCEEController:
         lag = self._lag_periods(post)
         F_bar, F_star_bar, P = self.evaluate(sub, u if brake is None else self._arriving(u),
                                              rear, fine, max(lag - fine, 0))
-        gap = F_bar - F_star_bar
+        share = self._held_share(post)
+        gap = F_bar - share * F_star_bar
         J = gap * gap + P if self.cost == "squared" else np.abs(gap) + P
         a = int(np.argmin(J))
         self._P = float(P[a])
@@ -518,7 +546,7 @@ class DCEEController:
         self._watch_gap(measurement.t, float(F_bar[a]), float(F_star_bar[a]), sub)
         # The diagnostics record is assembled when read, outside the control step.
         self._last = (float(u[a] - base), float(F_bar[a]), float(F_star_bar[a]), self._P,
-                      float(J[a]), post, f.diagnostics["n_eff"], f.diagnostics["resets"])
+                      float(J[a]), post, f.diagnostics["n_eff"], f.diagnostics["resets"], share)
         self._diag = None
         return out
 
@@ -574,6 +602,21 @@ class DCEEController:
             self._gap_time = 0.0
             self._last_reset_t = t
             self._gap_armed = False
+
+    def _held_share(self, post) -> float:
+        """The share of the believed peak DCEE aims at (``held_peak``): the posterior
+        mean's :func:`~dcee_abs.road.tyre.held_peak_share` at the front-slip spread
+        low-passed over ``held_peak`` seconds (1 without it)."""
+        if self.held_peak is None:
+            return 1.0
+        spread = post.front_slip_std(self._ctx.vehicle.R)
+        if self._slip_spread is None:
+            self._slip_spread = spread
+        else:
+            self._slip_spread += min(self._ctx.dt / self.held_peak, 1.0) * (spread - self._slip_spread)
+        mean = post.mean
+        return held_peak_share(mean[COL["B"]], mean[COL["C"]], mean[COL["E"]],
+                               self._slip_spread)
 
     def _horizon(self, post) -> int:
         """Periods each candidate torque is held for in the prediction

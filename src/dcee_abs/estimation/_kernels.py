@@ -270,6 +270,21 @@ def predicted_force_and_peak(values, u, ur, p, substeps, max_substeps, periods, 
     front_force_and_peak(U, wf, wr, B, C, D, E, p, F, F_star)
 
 
+@njit(**KERNEL)
+def slip_spread(values, weights, R, u_floor):
+    """Weighted standard deviation of the front slip (eq. 9) over particles
+    ``values`` ``(n, 7)`` of normalised ``weights`` [-]."""
+    n = values.shape[0]
+    mean = 0.0
+    for i in range(n):
+        mean += weights[i] * slip(values[i, I_WF], values[i, I_U], R, u_floor)
+    var = 0.0
+    for i in range(n):
+        e = slip(values[i, I_WF], values[i, I_U], R, u_floor) - mean
+        var += weights[i] * e * e
+    return math.sqrt(max(var, 0.0))
+
+
 # ------------------------------------------------------- weights, moments
 @njit(**KERNEL)
 def weighted_mean_into(values, weights, out, first):

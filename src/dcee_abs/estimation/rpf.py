@@ -26,6 +26,7 @@ from functools import cached_property
 
 import numpy as np
 
+from ..road.tyre import U_FLOOR
 from ..vehicle.params import VehicleParams
 from .health import LostMonitor
 from .likelihood import GaussianLikelihood
@@ -95,6 +96,11 @@ class Posterior:
     @property
     def maximum(self) -> np.ndarray:
         return self._spread[2]
+
+    def front_slip_std(self, R: float) -> float:
+        """Weighted standard deviation of the front slip over the particles [-] (eq. 9,
+        wheel radius ``R`` [m])."""
+        return float(kernels.slip_spread(self._values, self.weights, float(R), U_FLOOR))
 
     def __getitem__(self, name: str) -> float:
         return float(self.mean[COL[name]])

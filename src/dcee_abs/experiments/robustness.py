@@ -10,7 +10,8 @@ beside the oracle's on the same road and seed; the worst run counts.  With
 ``--controllers dcee`` only DCEE and the oracle run (a quicker look);
 ``dcee`` is DCEE at its defaults (since 0.9.0 with the lock guard,
 :class:`~dcee_abs.control.safety.LockGuard`, and the wide prior);
-``dcee-paper`` is the paper's controller (:data:`VARIANTS` has the others).
+``dcee-paper`` is the paper's controller, ``dcee+held`` DCEE with the held peak
+(``held_peak``, 0.9.12; :data:`VARIANTS` has the others).
 ``--groups`` runs only some of the road groups (``world``, ``ice``, ``change``,
 ``paper``).  Plots of DCEE's ratio against C, D and the peak slip go beside the
 file, and so does every run, one row each (``.runs.csv``: the surface's B, C, D,
@@ -29,7 +30,7 @@ import numpy as np
 from .. import simulate
 from ..road import ICE, WORLD, parse_road
 from ..estimation.prior import MIXED_PRIOR, WORLD_PRIOR, MixturePrior, UniformPrior
-from ..control.dcee import PAPER_SETTINGS as _OFF
+from ..control.dcee import HELD_PEAK_TIME, PAPER_SETTINGS as _OFF
 from .common import labelled_controller, run_parallel, table, write_lines
 
 #: The ice surface of the changing roads (peak friction 0.1).
@@ -66,6 +67,7 @@ VARIANTS = {"dcee-paper": ("dcee", dict(_OFF)),
             "dcee+wide": ("dcee", {**_OFF, "wide_prior": True}),
             "dcee+wide+guard": ("dcee", {"wide_prior": True, "guard": True}),
             "dcee@world": ("dcee", {**_OFF, "prior": WORLD_PRIOR}),
+            "dcee+held": ("dcee", {"held_peak": HELD_PEAK_TIME}),
             "dcee+mix+guard": ("dcee", {**_OFF, "prior": MIXED_PRIOR, "guard": True}),
             "dcee+mix0.1+guard": ("dcee", {**_OFF, "guard": True,
                                            "prior": MixturePrior((UniformPrior(), WORLD_PRIOR),

@@ -68,6 +68,22 @@ def slip_ratio_ufunc(omega, U, R, u_floor):
     return slip(omega, U, R, u_floor)
 
 
+@njit(**MATHS)
+def held_peak_share_of(B: float, C: float, E: float, peak: float, sigma: float, nodes,
+                       weights, points: int) -> float:
+    """``max_k E[mu(k + eps)] / D`` over ``points`` slips from 0.3 to 1.2 times ``peak``
+    (capped at slip 1), ``eps ~ N(0, sigma^2)`` by the Gauss-Hermite ``nodes`` and
+    ``weights`` (probabilists', weights summing to one); eq. (8) with D = 1."""
+    best = -1.0
+    for i in range(points):
+        k = min(peak * (0.3 + 0.9 * i / (points - 1)), 1.0)
+        acc = 0.0
+        for q in range(nodes.size):
+            acc += weights[q] * magic_formula_and_slope(k + sigma * nodes[q], B, C, 1.0, E)[0]
+        best = max(best, acc)
+    return min(best, 1.0)
+
+
 # ------------------------------------------- Pacejka pure longitudinal force
 # A tyre of a property file (road/tir.py) packed for the compiled force, in this
 # order (the scale factors folded in where they only multiply):

@@ -20,10 +20,17 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..numerics import as_floats
-from ._kernels import magic_formula_slope_ufunc, magic_formula_ufunc, slip_ratio_ufunc
+from ._kernels import (held_peak_share_of, magic_formula_slope_ufunc, magic_formula_ufunc,
+                       slip_ratio_ufunc)
 
 #: Speed below which the slip denominator is held constant [m/s].
 U_FLOOR = 0.5
+#: Gauss-Hermite nodes and weights (probabilists', 7 points, weights summing to one)
+#: of :func:`held_peak_share`'s average over the slip error.
+_HELD_NODES, _HELD_WEIGHTS = np.polynomial.hermite_e.hermegauss(7)
+_HELD_WEIGHTS = _HELD_WEIGHTS / _HELD_WEIGHTS.sum()
+#: Slips :func:`held_peak_share` searches, from 0.3 to 1.2 times the peak slip.
+HELD_PEAK_POINTS = 91
 
 
 def magic_formula(kappa: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike,
@@ -124,3 +131,35 @@ def magic_formula_peak_slip(B: float, C: float, E: float, limit: float = 1.0) ->
         else:
             hi = mid
     return min(0.5 * (lo + hi) / B, limit)
+
+
+def held_peak_share(B: float, C: float, E: float, sigma: float) -> float:
+    """The share of the peak friction ``D`` a wheel can hold when its slip is known only
+    to within a Gaussian error of standard deviation ``sigma`` [-].
+
+    ``max_k E[mu(k + eps)] / D`` with ``eps ~ N(0, sigma^2)`` and ``mu`` the Magic
+    Formula of eq. (8): the best mean friction of a wheel held at slip ``k`` that in
+    truth sits at ``k + eps``.  A broad peak (the paper's dry curve, peak slip 0.15)
+    loses almost nothing to an error of 0.005 (share 0.9995); a pointed one (C 1.85,
+    E -15, peak slip 0.025) a few per cent, and the best slip to hold lies left of
+    its peak, away from the fall.  The average is over 7 Gauss-Hermite points and the
+    maximum over :data:`HELD_PEAK_POINTS` (91) slips from 0.3 to 1.2 times the peak slip
+    (compiled; a few microseconds).
+
+    Parameters
+    ----------
+    B, C, E : float
+        Magic Formula coefficients [-] (D cancels).
+    sigma : float
+        Standard deviation of the slip error [-] (0: the share is 1).
+
+    Returns
+    -------
+    float
+        The share, in (0, 1].
+    """
+    if not sigma > 0.0:
+        return 1.0
+    peak = magic_formula_peak_slip(B, C, E)
+    return float(held_peak_share_of(float(B), float(C), float(E), peak, float(sigma),
+                                    _HELD_NODES, _HELD_WEIGHTS, HELD_PEAK_POINTS))
