@@ -359,7 +359,7 @@ def test_told_of_a_hydraulic_brake_dcee_judges_torques_as_they_arrive():
 
 
 # ---------------------------------------------------------------- the held peak
-@pytest.mark.parametrize("bad", [0.0, -0.05, float("nan"), float("inf")])
+@pytest.mark.parametrize("bad", [0.0, -0.05, float("nan"), float("inf"), True])
 def test_a_bad_held_peak_time_constant_is_named(bad):
     with pytest.raises(ValueError, match="held_peak"):
         DCEEController(held_peak=bad)

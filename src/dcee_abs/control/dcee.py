@@ -263,7 +263,7 @@ class DCEEController:
         -15, peak slip 0.025) a few per cent lower, and DCEE holds the wheel left of
         the peak, away from the fall past it.  Without it, on such a curve DCEE held
         the peak torque itself, the wheel ran past the peak whenever the filter's slip
-        lagged (the slip's measurement noise is 0.6 of the peak slip per sample at
+        lagged (the slip's measurement noise is 0.7 of the peak slip per sample at
         12 m/s), and every few tens of milliseconds the torque fell by 400-1600 N m
         and climbed back.  None (the default): the paper's ``F*_bar``.  Off by
         default because on 60 world surfaces it cut the worst run and the median
@@ -372,7 +372,8 @@ class DCEEController:
         self.brake_horizon = bool(brake_horizon)
         self.ring_extrapolation = bool(ring_extrapolation)
         self.ring_windows = bool(ring_windows)
-        if held_peak is not None and not (held_peak > 0 and math.isfinite(held_peak)):
+        if held_peak is not None and (isinstance(held_peak, bool)
+                                      or not (held_peak > 0 and math.isfinite(held_peak))):
             raise ValueError(f"held_peak {held_peak!r} must be a time constant > 0 s or None")
         self.held_peak = None if held_peak is None else float(held_peak)
         self._largest_step = float(np.max(np.abs(actions)))
