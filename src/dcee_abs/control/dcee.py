@@ -258,9 +258,9 @@ class DCEEController:
         hold with the slip it knows: ``F*_bar`` times
         :func:`~dcee_abs.road.tyre.held_peak_share` of the posterior mean's curve at
         the posterior's front-slip spread, low-passed with this time constant [s]
-        (:data:`HELD_PEAK_TIME`, 0.05, is the value measured; 0.9.12).  On a broad
-        peak the share is within 0.1 % of one; on a pointed one (C near 2, E near
-        -15, peak slip 0.025) a few per cent lower, and DCEE holds the wheel left of
+        (:data:`HELD_PEAK_TIME`, 0.05, is the value measured; 0.9.12).  On the
+        paper's broad peaks the share stays within 0.3 % of one above 5 m/s; on a
+        pointed one (C near 2, E near -15, peak slip 0.025) it is a few per cent lower, and DCEE holds the wheel left of
         the peak, away from the fall past it.  Without it, on such a curve DCEE held
         the peak torque itself, the wheel ran past the peak whenever the filter's slip
         lagged (the slip's measurement noise is 0.7 of the peak slip per sample at

@@ -140,7 +140,7 @@ def held_peak_share(B: float, C: float, E: float, sigma: float) -> float:
     ``max_k E[mu(k + eps)] / D`` with ``eps ~ N(0, sigma^2)`` and ``mu`` the Magic
     Formula of eq. (8): the best mean friction of a wheel held at slip ``k`` that in
     truth sits at ``k + eps``.  A broad peak (the paper's dry curve, peak slip 0.15)
-    loses almost nothing to an error of 0.005 (share 0.9995); a pointed one (C 1.85,
+    loses almost nothing to an error of 0.005 (share 0.9992); a pointed one (C 1.85,
     E -15, peak slip 0.025) a few per cent, and the best slip to hold lies left of
     its peak, away from the fall.  The average is over 7 Gauss-Hermite points and the
     maximum over :data:`HELD_PEAK_POINTS` (91) slips from 0.3 to 1.2 times the peak slip
