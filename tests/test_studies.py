@@ -101,3 +101,141 @@ def test_a_study_cell_says_the_longest_lock_and_when_not_every_run_stopped():
     from dcee_abs.experiments.common import run_cell
     assert run_cell("1.031 / 1.020", 0.0123, 6, 6) == "1.031 / 1.020, lock 0.012 s"
     assert run_cell("1.5 / 1.2", 0.2, 5, 6) == "1.5 / 1.2, lock 0.200 s, 5/6 stopped"
+
+
+def _runs_file(path, rows):
+    import csv
+    head = ["controller", "group", "road", "v0", "seed", "stopped", "distance_m",
+            "over_oracle", "wheel_lock_longest_s", "torque_zero_share", "B", "C", "D", "E",
+            "peak_slip"]
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(head)
+        w.writerows(rows)
+
+
+def test_where_tables_each_controller_by_bands_of_the_curve(tmp_path):
+    from dcee_abs.experiments import where
+
+    def run(c, C, D, slip, over, lock=0.0, stopped=True, group="world", seed=0):
+        return [c, group, f"10,{C},{D},0", 20, seed, "true" if stopped else "false",
+                "30.0" if stopped else "", f"{over:.5f}" if stopped else "", lock, 0.0,
+                10, C, D, 0, slip]
+
+    rows = [run("oracle", 1.3, 0.9, 0.12, 1.0), run("dcee", 1.3, 0.9, 0.12, 1.02),
+            run("dcee", 1.3, 0.9, 0.12, 1.04, seed=1), run("dcee", 1.9, 0.1, 0.03, 1.30),
+            run("dcee", 1.9, 0.1, 0.03, 0, lock=0.25, stopped=False, seed=1),
+            run("csp", 1.7, 0.5, 0.05, 1.10, lock=0.15),
+            run("csp", 1.2, 0.5, 0.05, 1.50, group="ice"),         # not a world run
+            ["dcee", "change", "dry->wet@1s", 20, 0, "true", "30", "1.1", 0, 0, *[""] * 5]]
+    runs = tmp_path / "r.runs.csv"
+    _runs_file(runs, rows)
+    out = tmp_path / "w.md"
+    assert where.main([str(runs), "--out", str(out)]) == 0
+    text = out.read_text()
+    assert f"`python -m dcee_abs.experiments.where {runs}`" in text
+    assert text.index("## dcee") < text.index("## csp") and "## oracle" not in text
+    dcee = text[text.index("## dcee"):text.index("## csp")]
+    # C: the two broad runs in < 1.4 (median 1.03), the sharp pair in >= 1.8 (one stopped)
+    assert "| < 1.4 | 2 | 2/2 | 1.0300 | 1.0390 | 1.0400 | 0.000 | 0 |" in dcee
+    assert "| >= 1.8 | 2 | 1/2 | 1.3000 | 1.3000 | 1.3000 | 0.250 | 1 |" in dcee
+    assert "| < 0.15 | 2 | 1/2 |" in dcee and "| < 0.035 | 2 | 1/2 |" in dcee
+    csp = text[text.index("## csp"):]
+    assert "| 1.6 - 1.8 | 1 | 1/1 | 1.1000 | 1.1000 | 1.1000 | 0.150 | 1 |" in csp
+    assert "1.5000" not in csp                               # the ice run is not a world run
+    assert "| dcee | 10,1.9,0.1,0 | 20 | 1 | 0.250 |" in text    # the run that did not stop
+    assert out.with_suffix(".png").stat().st_size > 0
+    # the ice group on its own
+    assert where.main([str(runs), "--out", str(out), "--groups", "ice"]) == 0
+    assert "| < 1.4 | 1 | 1/1 | 1.5000 |" in out.read_text()
+
+
+def test_where_refuses_a_file_it_cannot_read_in_one_line(tmp_path):
+    import pytest
+
+    from dcee_abs.experiments import where
+    bad = tmp_path / "bad.csv"
+    bad.write_text("controller,group\noracle,world\n")
+    for argv, said in (([str(tmp_path / "none.csv")], "not found"),
+                       ([str(bad)], "has no column 'road'")):
+        proc = subprocess.run([sys.executable, "-m", "dcee_abs.experiments.where", *argv,
+                               "--out", str(tmp_path / "o.md")], capture_output=True, text=True)
+        assert proc.returncode == 2 and said in proc.stderr and "Traceback" not in proc.stderr
+        assert len(proc.stderr.strip().splitlines()) == 1
+    _runs_file(bad, [["dcee", "world", "r", 20, 0, "true", "3", "x", 0, 0, 1, 1, 1, 1, 0.1]])
+    with pytest.raises(where.RunsFileError, match="line 2"):
+        where.read_runs(bad)
+    assert not (tmp_path / "o.md").exists()                  # nothing half-written
+
+
+def test_the_robustness_study_plots_every_controller_on_the_world(tmp_path, monkeypatch):
+    from dcee_abs.experiments import robustness, where
+    rs = [("world", "10,1.5,0.6,0", 8.0)]
+    monkeypatch.setattr(robustness, "_all_roads", lambda n_world, n_ice: rs)
+    out = tmp_path / "rb.md"
+    assert robustness.main(["--out", str(out), "--world", "1", "--ice", "0", "--seeds", "1",
+                            "--controllers", "csp", "bisection", "--workers", "1"]) == 0
+    runs = where.read_runs(out.with_suffix(".runs.csv"))
+    assert [r["controller"] for r in runs] == ["csp", "bisection"]
+    assert out.with_suffix(".png").stat().st_size > 0
+
+
+def test_a_journal_keeps_each_run_and_a_resume_takes_them_from_it(tmp_path, monkeypatch):
+    import pytest
+
+    import dcee_abs
+    from dcee_abs import InputError
+    from dcee_abs.experiments.common import Journal, run_parallel
+    jobs = [-1.0, -2.0, -3.0, -4.0]
+    path = tmp_path / "s.journal.jsonl"
+    j = Journal(path, "test", jobs)
+    j.write(-2.0, "held")                         # as if done by an earlier start
+    j.write(-4.0, "held")
+    j.close(remove=False)
+    with open(path, "a") as f:
+        f.write('["-1.0", "cut sh')                # the process killed mid-line
+    j = Journal(path, "test", jobs)
+    assert j.results == {"-2.0": "held", "-4.0": "held"}
+    got, _ = run_parallel(abs, jobs, 1, j)
+    assert got == [(-1.0, 1.0), (-2.0, "held"), (-3.0, 3.0), (-4.0, "held")]
+    assert j.written == 2
+    j.close(remove=False)
+    assert len(Journal(path, "test", jobs).results) == 4
+    with pytest.raises(InputError, match="another list of runs"):
+        Journal(path, "test", jobs[:3])
+    monkeypatch.setattr(dcee_abs, "__version__", "0.0.1")
+    with pytest.raises(InputError, match="another version"):
+        Journal(path, "test", jobs)
+    monkeypatch.undo()
+    j = Journal(path, "test", jobs)
+    j.close()
+    assert not path.exists()
+
+
+def test_the_robustness_study_goes_on_from_its_journal(tmp_path, monkeypatch):
+    from dcee_abs.experiments import robustness
+    from dcee_abs.experiments.common import Journal
+    rs = [("paper", "dry", 8.0)]
+    monkeypatch.setattr(robustness, "_all_roads", lambda n_world, n_ice: rs)
+    out = tmp_path / "rb.md"
+    jobs = [(c, road, seed) for road in rs for seed in range(2) for c in ("oracle", "csp")]
+    j = Journal(out.with_suffix(".journal.jsonl"), "robustness", jobs)
+    j.write(jobs[3], {"distance": 99.5, "ratio": 9.0, "longest": 0.0, "lock": 0.0,
+                      "stopped": True, "released": 0.0})
+    j.close(remove=False)
+    argv = ["--out", str(out), "--world", "0", "--ice", "0", "--seeds", "2",
+            "--controllers", "csp", "--workers", "1"]
+    assert robustness.main(argv) == 0
+    text = out.read_text()
+    assert "4 runs, " in text and "(1 of them from the journal of an earlier start" in text
+    assert [line for line in text.splitlines() if line.startswith("| dry |")][0].endswith(
+        " / 9.0000, lock 0.000 s |")                             # seed 1's ratio, from the journal
+    runs = out.with_suffix(".runs.csv").read_text().splitlines()
+    assert [r for r in runs if r.startswith("csp,paper,dry,8,1,")][0].split(",")[6] == "99.500"
+    assert not out.with_suffix(".journal.jsonl").exists()      # removed once written
+    # a journal of another campaign in the way: one line, exit 2
+    Journal(out.with_suffix(".journal.jsonl"), "robustness", jobs[:2]).close(remove=False)
+    import pytest
+    with pytest.raises(SystemExit) as e:
+        robustness.main(argv)
+    assert e.value.code == 2

@@ -8,6 +8,7 @@ import signal
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
 
 def _ignore_interrupt() -> None:
@@ -38,19 +39,119 @@ class interruptible_pool:
             proc.terminate()
 
 
-def run_parallel(fn, jobs, workers):
-    """``[(job, fn(job)) ...]`` in job order, with a progress line on stderr."""
+def run_parallel(fn, jobs, workers, journal: "Journal | None" = None):
+    """``[(job, fn(job)) ...]`` in job order, with a progress line on stderr.
+
+    With a ``journal`` the runs it already holds are taken from it, not run again,
+    and each new result is written to it as it comes (a study stopped half way,
+    or killed, resumes where it was with the same command)."""
     t0 = time.time()
-    results = []
+    held = journal.results if journal is not None else {}
+    todo = [job for job in jobs if journal is None or journal.key(job) not in held]
+    if journal is not None and held:
+        print(f"{len(jobs) - len(todo)} of {len(jobs)} runs taken from {journal.path}",
+              file=sys.stderr)
+    got = {}
     with interruptible_pool(workers) as pool:
-        for i, res in enumerate(pool.map(fn, jobs), 1):
-            results.append((jobs[i - 1], res))
+        for i, res in enumerate(pool.map(fn, todo), 1):
+            job = todo[i - 1]
+            if journal is not None:
+                journal.write(job, res)
+            got[id(job)] = res
             done = time.time() - t0
-            left = done / i * (len(jobs) - i)
-            print(f"\r{i}/{len(jobs)} runs, {done:.0f} s, about {left:.0f} s left   ",
-                  end="", file=sys.stderr)
+            left = done / i * (len(todo) - i)
+            print(f"\r{i + len(jobs) - len(todo)}/{len(jobs)} runs, {done:.0f} s, about "
+                  f"{left:.0f} s left   ", end="", file=sys.stderr)
     print(file=sys.stderr)
-    return results, time.time() - t0
+    return ([(job, got[id(job)] if id(job) in got else held[journal.key(job)])
+             for job in jobs], time.time() - t0)
+
+
+def _plain(x):
+    """A numpy scalar as the Python number or bool it holds (for JSON)."""
+    import numpy as np
+    if isinstance(x, np.generic):
+        return x.item()
+    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
+
+
+class Journal:
+    """The runs of a study written as they finish, one JSON line each, so that a
+    study stopped half way resumes with the same command.
+
+    The first line names the study, the version of dcee-abs and a digest of the
+    whole list of jobs; a journal of another study, another list of jobs or another
+    version (whose defaults may differ) is refused with one line, never mixed in.
+    A last line cut short (the process killed while writing it) is dropped and its
+    run done again.  :meth:`close` removes the file once the study's own files are
+    written (they then hold every run).
+
+    Parameters
+    ----------
+    path : Path
+        The journal file (created if missing).
+    study : str
+        The study's name.
+    jobs : list
+        Every job of the study; each must be JSON-serialisable (tuples become lists).
+    """
+
+    def __init__(self, path, study: str, jobs) -> None:
+        import hashlib
+        import json
+
+        from .. import InputError, __version__
+        self.path = Path(path)
+        self._json = json
+        digest = hashlib.sha256("\n".join(self.key(j) for j in jobs).encode()).hexdigest()
+        head = {"study": study, "version": __version__, "jobs": len(jobs), "digest": digest}
+        self.results: dict[str, object] = {}
+        self.written = 0                            # (results appended by this start)
+        if self.path.exists():
+            text = self.path.read_text()
+            if not text.endswith("\n"):            # a line cut short: dropped from the file
+                text = text[:text.rfind("\n") + 1]
+                with open(self.path, "r+") as f:
+                    f.truncate(len(text.encode()))
+            lines = text.split("\n")
+            try:
+                held = json.loads(lines[0])
+            except ValueError:
+                held = None
+            if held != head:
+                what = ("another version of dcee-abs" if isinstance(held, dict)
+                        and held.get("digest") == digest else "another list of runs")
+                raise InputError(f"{str(self.path)!r} is the journal of {what} "
+                                 f"({held.get('version') if isinstance(held, dict) else '?'}"
+                                 f"): remove it or give this study its own --out")
+            for line in lines[1:]:
+                try:
+                    key, res = json.loads(line)
+                except ValueError:
+                    continue                        # (the cut-short last line, or none)
+                self.results[key] = res
+        else:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self.path.write_text(json.dumps(head) + "\n")
+        self._file = open(self.path, "a")
+
+    def key(self, job) -> str:
+        """The job as a JSON string (its identity in the journal)."""
+        import json
+        return json.dumps(job)
+
+    def write(self, job, result) -> None:
+        """Append ``result`` of ``job`` and flush it to the disk."""
+        self._file.write(self._json.dumps([self.key(job), result], default=_plain) + "\n")
+        self._file.flush()
+        os.fsync(self._file.fileno())
+        self.written += 1
+
+    def close(self, remove: bool = True) -> None:
+        """Close the file; remove it unless ``remove`` is false."""
+        self._file.close()
+        if remove:
+            self.path.unlink(missing_ok=True)
 
 
 def study_parser(doc: str, controllers, seeds: int = 3) -> argparse.ArgumentParser:
