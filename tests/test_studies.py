@@ -239,3 +239,23 @@ def test_the_robustness_study_goes_on_from_its_journal(tmp_path, monkeypatch):
     with pytest.raises(SystemExit) as e:
         robustness.main(argv)
     assert e.value.code == 2
+
+
+def test_a_resumed_robustness_study_writes_the_uninterrupted_ones_runs_byte_for_byte(
+        tmp_path, monkeypatch):
+    from dcee_abs.experiments import robustness
+    from dcee_abs.experiments.common import Journal, run_parallel
+    rs = [("paper", "dry", 8.0), ("paper", "wet", 8.0)]
+    monkeypatch.setattr(robustness, "_all_roads", lambda n_world, n_ice: rs)
+    argv = ["--world", "0", "--ice", "0", "--seeds", "1", "--controllers", "bisection",
+            "--workers", "1"]
+    whole, part = tmp_path / "whole.md", tmp_path / "part.md"
+    assert robustness.main(["--out", str(whole), *argv]) == 0
+    jobs = [(c, road, 0) for road in rs for c in ("oracle", "bisection")]
+    j = Journal(part.with_suffix(".journal.jsonl"), "robustness", jobs)
+    for job, res in run_parallel(robustness._one, jobs[:3], 1, None)[0]:
+        j.write(job, res)                                       # three runs, then "killed"
+    j.close(remove=False)
+    assert robustness.main(["--out", str(part), *argv]) == 0
+    assert (part.with_suffix(".runs.csv").read_bytes()
+            == whole.with_suffix(".runs.csv").read_bytes())

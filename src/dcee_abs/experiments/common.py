@@ -47,24 +47,27 @@ def run_parallel(fn, jobs, workers, journal: "Journal | None" = None):
     or killed, resumes where it was with the same command)."""
     t0 = time.time()
     held = journal.results if journal is not None else {}
-    todo = [job for job in jobs if journal is None or journal.key(job) not in held]
-    if journal is not None and held:
+    out = [held.get(journal.key(job), _TODO) if journal is not None else _TODO for job in jobs]
+    todo = [i for i, res in enumerate(out) if res is _TODO]
+    if len(todo) < len(jobs):
         print(f"{len(jobs) - len(todo)} of {len(jobs)} runs taken from {journal.path}",
               file=sys.stderr)
-    got = {}
     with interruptible_pool(workers) as pool:
-        for i, res in enumerate(pool.map(fn, todo), 1):
-            job = todo[i - 1]
+        for n, res in enumerate(pool.map(fn, [jobs[i] for i in todo]), 1):
+            i = todo[n - 1]
             if journal is not None:
-                journal.write(job, res)
-            got[id(job)] = res
+                journal.write(jobs[i], res)
+            out[i] = res
             done = time.time() - t0
-            left = done / i * (len(todo) - i)
-            print(f"\r{i + len(jobs) - len(todo)}/{len(jobs)} runs, {done:.0f} s, about "
+            left = done / n * (len(todo) - n)
+            print(f"\r{n + len(jobs) - len(todo)}/{len(jobs)} runs, {done:.0f} s, about "
                   f"{left:.0f} s left   ", end="", file=sys.stderr)
     print(file=sys.stderr)
-    return ([(job, got[id(job)] if id(job) in got else held[journal.key(job)])
-             for job in jobs], time.time() - t0)
+    return list(zip(jobs, out)), time.time() - t0
+
+
+#: A run not done yet (in :func:`run_parallel`).
+_TODO = object()
 
 
 def _plain(x):
