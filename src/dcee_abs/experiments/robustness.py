@@ -11,7 +11,8 @@ beside the oracle's on the same road and seed; the worst run counts.  With
 ``dcee`` is DCEE at its defaults (since 0.9.0 with the lock guard,
 :class:`~dcee_abs.control.safety.LockGuard`, and the wide prior);
 ``dcee-paper`` is the paper's controller, ``dcee+held`` DCEE with the held peak
-(``held_peak``, 0.9.12; :data:`VARIANTS` has the others).
+(``held_peak``, 0.9.12), ``dcee+dfloor0.5`` DCEE with the D jitter floors halved
+(0.9.13; :data:`VARIANTS` has the others).
 ``--groups`` runs only some of the road groups (``world``, ``ice``, ``change``,
 ``paper``).  Plots of each controller's ratio against C, D and the peak slip go
 beside the file (:func:`~dcee_abs.experiments.where.plot`), and so does every run,
@@ -34,7 +35,8 @@ import numpy as np
 from .. import InputError, simulate
 from ..road import ICE, WORLD, parse_road
 from ..estimation.prior import MIXED_PRIOR, WORLD_PRIOR, MixturePrior, UniformPrior
-from ..control.dcee import HELD_PEAK_TIME, PAPER_SETTINGS as _OFF
+from ..control.dcee import (DEFAULT_RELATIVE_ROUGHENING, DEFAULT_ROUGHENING, HELD_PEAK_TIME,
+                           PAPER_SETTINGS as _OFF)
 from . import where
 from .common import Journal, labelled_controller, run_parallel, table, write_lines
 
@@ -64,6 +66,11 @@ def _all_roads(n_world: int, n_ice: int) -> list[tuple[str, str, float]]:
     return out
 
 
+def _scaled(values, i, factor):
+    """``values`` with its ``i``-th entry times ``factor``."""
+    return tuple(v * factor if k == i else v for k, v in enumerate(values))
+
+
 #: Controllers of the study by label: a registered name and its settings.  Each
 #: variant names its guard and wide prior, so that a label means what it meant before
 #: 0.9.0 made both DCEE's defaults (``dcee`` is now ``dcee+wide+guard``).
@@ -73,6 +80,11 @@ VARIANTS = {"dcee-paper": ("dcee", dict(_OFF)),
             "dcee+wide+guard": ("dcee", {"wide_prior": True, "guard": True}),
             "dcee@world": ("dcee", {**_OFF, "prior": WORLD_PRIOR}),
             "dcee+held": ("dcee", {"held_peak": HELD_PEAK_TIME}),
+            # (0.9.13: the D jitter floors halved, absolute 0.01 -> 0.005, relative
+            # 1.5 % -> 0.75 %; docs/robustness.md)
+            "dcee+dfloor0.5": ("dcee", {"roughening": _scaled(DEFAULT_ROUGHENING, 5, 0.5),
+                                        "relative_roughening":
+                                            _scaled(DEFAULT_RELATIVE_ROUGHENING, 5, 0.5)}),
             "dcee+mix+guard": ("dcee", {**_OFF, "prior": MIXED_PRIOR, "guard": True}),
             "dcee+mix0.1+guard": ("dcee", {**_OFF, "guard": True,
                                            "prior": MixturePrior((UniformPrior(), WORLD_PRIOR),
