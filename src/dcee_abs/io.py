@@ -45,7 +45,7 @@ def prepare_out_dir(path) -> Path:
 
 def write_json(obj, path: Path) -> None:
     with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(obj, indent=2, default=_jsonable) + "\n")
+        tmp.write_text(json.dumps(obj, indent=2, default=jsonable) + "\n")
 
 
 def write_timeseries(result, path: Path, fmt: str = "csv") -> None:
@@ -70,8 +70,10 @@ def save_figure(fig, path: Path) -> None:
         fig.savefig(tmp, format=Path(path).suffix.lstrip("."), dpi=120)
 
 
-def _jsonable(x):
-    if isinstance(x, (np.floating, np.integer)):
+def jsonable(x):
+    """A numpy value as plain Python for :func:`json.dumps` (its ``default``): a
+    scalar (float, int, bool) as its item, an array as a list."""
+    if isinstance(x, np.generic):
         return x.item()
     if isinstance(x, np.ndarray):
         return x.tolist()

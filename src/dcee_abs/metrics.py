@@ -37,6 +37,8 @@ LOCK_SLIP = 0.5
 LOCK_MIN_SPEED = 2.0
 #: FMVSS 135's speed above which no wheel may lock for longer than 0.1 s [m/s] (15 km/h).
 FMVSS_LOCK_SPEED = 15.0 / 3.6
+#: FMVSS 135's longest wheel lock above that speed [s].
+FMVSS_LOCK_TIME = 0.1
 
 
 #: Which wheels brake: the paper's front axle, or all four (SPEC 13).

@@ -61,7 +61,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import make_controller, simulate
-from ..metrics import FMVSS_LOCK_SPEED, LOCK_SLIP, longest_run
+from ..metrics import FMVSS_LOCK_SPEED, FMVSS_LOCK_TIME, LOCK_SLIP, longest_run
 from ..vehicle.params import VehicleParams
 from .common import run_parallel
 
@@ -242,7 +242,7 @@ def assess(k, runs) -> list[dict]:
                                      "k_M": k_M, "t_m_45_15_s": float(np.mean(times)),
                                      "longest_lock_s": max(r["lock_s"] for r in rs)},
                           "epsilon": eps, "pass": bool(ok and eps >= EPSILON_MIN),
-                          "fmvss_lock_pass": all(r["lock_s"] <= 0.1 for r in rs),
+                          "fmvss_lock_pass": all(r["lock_s"] <= FMVSS_LOCK_TIME for r in rs),
                           "series": rs[0]["series"], "R": rs[0]["R"]})
     for j, r in runs:
         if j[0] == "z_AL":
@@ -254,7 +254,7 @@ def assess(k, runs) -> list[dict]:
         para = {"lock": "Annex 6 5.3.1 [u]", "high-to-low": "Annex 6 5.3.2 [u]",
                 "low-to-high": "Annex 6 5.3.3 [v] (criterion ours)"}[test]
         values = {"longest_lock_s": r["lock_s"], "stopped": r["stopped"]}
-        passed = r["stopped"] and r["lock_s"] <= 0.1
+        passed = r["stopped"] and r["lock_s"] <= FMVSS_LOCK_TIME
         if test == "low-to-high":
             s = r["series"]
             decel = _deceleration(s)
@@ -270,7 +270,7 @@ def assess(k, runs) -> list[dict]:
                            if after.any() else math.nan})
             passed = r["stopped"] and reached.size > 0
         tests.append({"name": name, "paragraph": para, "values": values, "pass": bool(passed),
-                      "fmvss_lock_pass": r["lock_s"] <= 0.1, "series": r["series"],
+                      "fmvss_lock_pass": r["lock_s"] <= FMVSS_LOCK_TIME, "series": r["series"],
                       "R": r["R"]})
     return tests
 

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
 import os
 import signal
 import sys
@@ -70,14 +72,6 @@ def run_parallel(fn, jobs, workers, journal: "Journal | None" = None):
 _TODO = object()
 
 
-def _plain(x):
-    """A numpy scalar as the Python number or bool it holds (for JSON)."""
-    import numpy as np
-    if isinstance(x, np.generic):
-        return x.item()
-    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
-
-
 class Journal:
     """The runs of a study written as they finish, one JSON line each, so that a
     study stopped half way resumes with the same command.
@@ -100,12 +94,8 @@ class Journal:
     """
 
     def __init__(self, path, study: str, jobs) -> None:
-        import hashlib
-        import json
-
         from .. import InputError, __version__
         self.path = Path(path)
-        self._json = json
         digest = hashlib.sha256("\n".join(self.key(j) for j in jobs).encode()).hexdigest()
         head = {"study": study, "version": __version__, "jobs": len(jobs), "digest": digest}
         self.results: dict[str, object] = {}
@@ -140,12 +130,12 @@ class Journal:
 
     def key(self, job) -> str:
         """The job as a JSON string (its identity in the journal)."""
-        import json
         return json.dumps(job)
 
     def write(self, job, result) -> None:
         """Append ``result`` of ``job`` and flush it to the disk."""
-        self._file.write(self._json.dumps([self.key(job), result], default=_plain) + "\n")
+        from ..io import jsonable
+        self._file.write(json.dumps([self.key(job), result], default=jsonable) + "\n")
         self._file.flush()
         os.fsync(self._file.fileno())
         self.written += 1

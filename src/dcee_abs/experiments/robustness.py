@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import InputError, simulate
+from ..metrics import FMVSS_LOCK_TIME
 from ..road import ICE, WORLD, parse_road
 from ..estimation.prior import MIXED_PRIOR, WORLD_PRIOR, MixturePrior, UniformPrior
 from ..control.dcee import (DEFAULT_RELATIVE_ROUGHENING, DEFAULT_ROUGHENING, HELD_PEAK_TIME,
@@ -175,7 +176,7 @@ def main(argv=None) -> int:
             rows.append([c, group, len(sel), f"{stopped}/{len(sel)}",
                          f"{_pct(over, 50):.4f}", f"{_pct(over, 95):.4f}",
                          f"{max(over):.4f}" if over else "-",
-                         f"{max(longest):.3f}", sum(x > 0.1 for x in longest)])
+                         f"{max(longest):.3f}", sum(x > FMVSS_LOCK_TIME for x in longest)])
     lines += [table(["controller", "roads", "runs", "stopped", "over oracle median", "p95",
                      "worst", "longest lock s, worst", "runs with lock > 0.1 s"], rows), ""]
     paper = [road for road in rs if road[0] == "paper"]

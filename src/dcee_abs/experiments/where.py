@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..metrics import FMVSS_LOCK_TIME
 from .common import table, write_lines
 
 #: Band edges of each surface column: ``(column, label, edges)``; a band is
@@ -28,8 +29,6 @@ from .common import table, write_lines
 BANDS = (("C", "C (the peak's sharpness)", (1.4, 1.6, 1.8)),
          ("D", "D (peak friction)", (0.15, 0.4, 0.8)),
          ("peak_slip", "peak slip", (0.035, 0.06, 0.1)))
-#: The longest lock a run may hold [s] (FMVSS 135; SPEC 11).
-LOCK_LIMIT = 0.1
 _NEEDED = ("controller", "group", "road", "v0", "seed", "stopped", "over_oracle",
            "wheel_lock_longest_s", "C", "D", "peak_slip")
 
@@ -94,7 +93,7 @@ def _band_names(edges) -> list[str]:
 def band_rows(runs: list[dict], column: str, edges) -> list[list]:
     """One table row per band of ``column``: band, runs, stopped, median / p95 /
     worst over the oracle (of the runs where both stopped), longest lock [s] and
-    runs with a lock above :data:`LOCK_LIMIT`."""
+    runs with a lock above :data:`FMVSS_LOCK_TIME`."""
     names = _band_names(edges)
     idx = np.searchsorted(np.asarray(edges, float), [r[column] for r in runs], side="right")
     rows = []
@@ -107,7 +106,7 @@ def band_rows(runs: list[dict], column: str, edges) -> list[list]:
         rows.append([name, len(sel), f"{sum(r['stopped'] for r in sel)}/{len(sel)}",
                      *((f"{np.median(over):.4f}", f"{np.percentile(over, 95):.4f}",
                         f"{over.max():.4f}") if over.size else ("-", "-", "-")),
-                     f"{longest:.3f}", sum(r["longest"] > LOCK_LIMIT for r in sel)])
+                     f"{longest:.3f}", sum(r["longest"] > FMVSS_LOCK_TIME for r in sel)])
     return rows
 
 
@@ -130,7 +129,7 @@ def plot(runs: list[dict], path, title: str) -> None:
         for ax, (column, label, _) in zip(row, BANDS):
             for locked, style in ((False, dict(s=10)), (True, dict(s=18, color="red"))):
                 pts = [(r[column], r["over"]) for r in drawn
-                       if (r["longest"] > LOCK_LIMIT) == locked]
+                       if (r["longest"] > FMVSS_LOCK_TIME) == locked]
                 if pts:
                     x, y = zip(*pts)
                     ax.scatter(x, y, label="lock > 0.1 s" if locked else "no lock > 0.1 s",
@@ -156,7 +155,7 @@ def report(runs: list[dict], command: str, source: str) -> list[str]:
              "oracle's on the same road and seed, of the runs where both stopped. "
              f"Longest lock: the longest continuous front lock above 15 km/h.", ""]
     head = ["band", "runs", "stopped", "over oracle median", "p95", "worst",
-            "longest lock s", f"runs with lock > {LOCK_LIMIT:g} s"]
+            "longest lock s", f"runs with lock > {FMVSS_LOCK_TIME:g} s"]
     for c in dict.fromkeys(r["controller"] for r in runs):
         mine = [r for r in runs if r["controller"] == c]
         lines += [f"## {c}", ""]
