@@ -406,3 +406,18 @@ def test_by_default_dcee_aims_at_the_whole_peak():
     c = _ready()
     assert c._held_share(_posterior_at(0.02)) == 1.0
     assert c.diagnostics["held_share"] == 1.0
+
+
+def test_settled_floors_reach_the_filter_and_default_to_none():
+    from dcee_abs.control.dcee import DEFAULT_RELATIVE_ROUGHENING, DEFAULT_ROUGHENING
+    plain = _ready()
+    assert plain.filter.settled_regulariser is None and "settled" not in plain.describe()
+    half = tuple(v / 2 if i == 5 else v for i, v in enumerate(DEFAULT_ROUGHENING))
+    c = _ready(settled_roughening=half, settle_time=0.2)
+    reg, settled = c.filter.regulariser, c.filter.settled_regulariser
+    assert reg.floor == DEFAULT_ROUGHENING and reg.relative_floor == DEFAULT_RELATIVE_ROUGHENING
+    # (the relative floor not given: the first one's)
+    assert settled.floor == half and settled.relative_floor == DEFAULT_RELATIVE_ROUGHENING
+    assert c.filter._settle_steps == 200 and "settled after 0.2 s" in c.describe()
+    with pytest.raises(ValueError, match="settle_time"):
+        DCEEController(settle_time=float("nan"))

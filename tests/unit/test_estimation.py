@@ -557,3 +557,57 @@ def test_a_measurement_less_sure_than_the_data_sheet_weighs_as_a_wider_likelihoo
     assert f._variance() == pytest.approx(np.asarray(base.variance) * scale)
     f.step(y, 500.0)
     assert f._variance() == pytest.approx(np.asarray(base.variance))   # this step only
+
+
+class _Named(GaussianKernelRegulariser):
+    """A kernel regulariser that records each call under its name."""
+
+    def __init__(self, name, log):
+        super().__init__()
+        object.__setattr__(self, "name", name)
+        object.__setattr__(self, "log", log)
+
+    def regularise(self, values, S, rng):
+        self.log.append(self.name)
+        return super().regularise(values, S, rng)
+
+
+def test_settled_regulariser_only_after_settle_time_since_the_start_and_each_reset():
+    """Every update resamples (gain 1); the first regulariser jitters for the first
+    settle_time of updates and again for as long after a reset, the settled one
+    otherwise, and the diagnostic says which."""
+    log = []
+    dt, settle = 1e-3, 0.005                                # five updates
+    f = RegularizedParticleFilter(VEH, 200, dt=dt, threshold=_Fixed(1.0), trigger=None,
+                                  regulariser=_Named("open", log),
+                                  settled_regulariser=_Named("settled", log),
+                                  settle_time=settle)
+    y = np.array([20.0, 68.9, 68.9])
+    f.reset(y, np.random.default_rng(1))
+    log.clear()
+    settled = []
+    for k in range(1, 13):
+        if k == 8:
+            f.request_reset()
+        f.step(y, 0.0)
+        settled.append(f.diagnostics["settled"])
+    # updates 1-4 open, 5-7 settled, the reset at 8 opens 8-12 (counted from 8 anew)
+    expect = ["open"] * 4 + ["settled"] * 3 + ["open"] * 5
+    assert log == expect
+    assert settled == [float(x == "settled") for x in expect]
+
+
+def test_without_a_settled_regulariser_the_filter_is_unchanged():
+    y = np.array([20.0, 68.9, 68.9])
+    runs = []
+    for settled in (None, GaussianKernelRegulariser()):
+        f = RegularizedParticleFilter(VEH, 300, regulariser=GaussianKernelRegulariser(),
+                                      settled_regulariser=settled, settle_time=0.01)
+        f.reset(y, np.random.default_rng(4))
+        for _ in range(40):
+            f.step(y + 0.01, 50.0)
+        assert f.diagnostics["settled"] == float(settled is not None)
+        runs.append(f.particles.values.copy())
+    assert np.array_equal(runs[0], runs[1])          # the same jitter either way
+    with pytest.raises(ValueError, match="settle_time"):
+        RegularizedParticleFilter(VEH, 300, settle_time=-0.1)

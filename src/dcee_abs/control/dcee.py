@@ -84,6 +84,13 @@ LOST_FALLBACK_TIME = 0.2
 REAR_RELEASE_SLIP = 0.2
 
 
+def _regulariser(floor, relative_floor) -> GaussianKernelRegulariser:
+    """The filter's kernel jitter with these floors (None or empty: the plain ``h_opt``)."""
+    def floors(x):
+        return None if x is None or len(x) == 0 else tuple(float(v) for v in x)
+    return GaussianKernelRegulariser(floor=floors(floor), relative_floor=floors(relative_floor))
+
+
 class DCEEController:
     """The paper's DCEE brake controller.
 
@@ -111,6 +118,15 @@ class DCEEController:
     relative_roughening : tuple of 7 floats or None
         A further floor, in proportion to each component's mean over the
         particles (default: 1.5 % on D); the larger floor applies.  None: off.
+    settled_roughening, settled_relative_roughening : tuple of 7 floats or None
+        The two floors once the filter's belief has settled (``settle_time``
+        after the start, the last retrogressive reset and the last time it was
+        lost; see :class:`~dcee_abs.estimation.RegularizedParticleFilter`'s
+        ``settled_regulariser``).  None for both (default): ``roughening`` and
+        ``relative_roughening`` throughout.  Given one, the other defaults to its
+        first floor.
+    settle_time : float
+        That time [s] (default 0.5).
     gap_reset : (float, float) or None
         ``(g, T)``: when the chosen action's predicted force stays below its
         predicted peak by more than the fraction ``g`` for ``T`` seconds, the
@@ -306,7 +322,8 @@ class DCEEController:
                  rear_friction_share: float = 1.0, horizon_fraction: float = DEFAULT_HORIZON[0],
                  horizon_max: int = DEFAULT_HORIZON[1], brake_horizon: bool = True,
                  ring_extrapolation: bool = True, ring_windows: bool = False,
-                 held_peak: float | None = None) -> None:
+                 held_peak: float | None = None, settled_roughening=None,
+                 settled_relative_roughening=None, settle_time: float = 0.5) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
             raise ValueError(f"actions {actions!r} must be two or more finite increments")
@@ -332,6 +349,13 @@ class DCEEController:
         self.step_ratio = float(step_ratio)
         self.step_ratio_below = float(step_ratio_below)
         self.relative_roughening = relative_roughening
+        self.settled = (None if settled_roughening is None and settled_relative_roughening is None
+                        else (roughening if settled_roughening is None else settled_roughening,
+                              relative_roughening if settled_relative_roughening is None
+                              else settled_relative_roughening))
+        if not (settle_time >= 0 and math.isfinite(settle_time)):
+            raise ValueError(f"settle_time {settle_time!r} s must be >= 0 and finite")
+        self.settle_time = float(settle_time)
         prior = named_prior(prior)
         if prior is not None and not isinstance(prior, PRIORS):
             raise ValueError(f"prior {prior!r} must be a UniformPrior or MixturePrior")
@@ -385,7 +409,11 @@ class DCEEController:
         """The settings in one line."""
         return (f"{self.particles} particles, actions {tuple(float(a) for a in self.actions)} "
                 f"N m, M={self.M}, sigma_f={self.sigma_f:g} N, cost={self.cost}, "
-                f"roughening={self.roughening}, relative={self.relative_roughening}, retrogressive="
+                f"roughening={self.roughening}, relative={self.relative_roughening}, "
+                + ("" if self.settled is None else
+                   f"settled after {self.settle_time:g} s roughening={self.settled[0]}, "
+                   f"relative={self.settled[1]}, ")
+                + f"retrogressive="
                 f"{self.trigger if self.retrogressive else 'off'}, gap_reset={self.gap_reset}, "
                 f"step_ratio={self.step_ratio:g} below {self.step_ratio_below:g} m/s, "
                 + (f"horizon {self.horizon_fraction:g} of the peak slip (at most "
@@ -440,9 +468,9 @@ class DCEEController:
             if self._wide_default else self.wide_prior, gate=self.gate,
             low_friction_prior=None if self._low_default and context.brakes == "all"
             else self.low_friction_prior,
-            regulariser=GaussianKernelRegulariser(floor=self.roughening,
-                                                  relative_floor=self.relative_roughening)
-            if self.roughening or self.relative_roughening else None,
+            regulariser=_regulariser(self.roughening, self.relative_roughening),
+            settled_regulariser=None if self.settled is None else _regulariser(*self.settled),
+            settle_time=self.settle_time,
             ring=RingHistory(context.dt) if (self.ring_windows and self.faults is not None
                                              and ring_teeth(context.wheel_sensor)) else None)
         if self._four_refused(context):

@@ -210,12 +210,21 @@ class RegularizedParticleFilter:
         counted, and the count starts again under it.  None: off.
     widen_window : float
         The time those resets must come within [s].
+    settled_regulariser : GaussianKernelRegulariser or None
+        The regulariser of a settled belief: used in place of ``regulariser``
+        once ``settle_time`` has passed since the start, the last retrogressive
+        reset (requested, triggered or a prior taken) and the last update at which
+        the filter was lost (0.9.14: a jitter floor on D large enough to follow a
+        new road biases the belief of a steady one, ``docs/robustness.md``).
+        None (default): ``regulariser`` always.  Diagnostic ``settled`` (0/1).
+    settle_time : float
+        That time [s].
     """
 
     name = "rpf"
     diagnostic_fields = ("n_eff", "K_o", "resampled", "acceptance", "P", "reset", "resets",
                          "missing", "best_sigma", "lost", "widened", "low_friction",
-                         "rejected")
+                         "rejected", "settled")
 
     def __init__(self, vehicle: VehicleParams | None = None, n: int = 1000, *, dt: float = 1e-3,
                  model: DoubleCornerModel | None = None,
@@ -228,8 +237,11 @@ class RegularizedParticleFilter:
                  low_friction_D: float = 0.45, low_friction_time: float = 0.1,
                  gate: float | None = 6.0, gate_run: int = 3,
                  ring: RingHistory | None = None,
-                 widen_resets: int | None = 4, widen_window: float = 1.0) -> None:
+                 widen_resets: int | None = 4, widen_window: float = 1.0,
+                 settled_regulariser=None, settle_time: float = 0.5) -> None:
         check_particle_count(n)
+        if not (settle_time >= 0 and math.isfinite(settle_time)):
+            raise ValueError(f"settle_time {settle_time!r} s must be >= 0 and finite")
         if gate is not None and not gate > 0:
             raise ValueError(f"gate {gate!r} must be > 0 standard deviations or None")
         if isinstance(gate_run, bool) or int(gate_run) != gate_run or gate_run < 1:
@@ -247,6 +259,8 @@ class RegularizedParticleFilter:
         self.threshold = threshold or AdaptiveThreshold()
         self.regulariser = (None if regulariser == "none"
                             else regulariser or GaussianKernelRegulariser())
+        self.settled_regulariser = settled_regulariser
+        self._settle_steps = round(settle_time / dt)            # updates
         self.move = None if move == "none" else move or MetropolisHastingsMove()
         if support not in ("prior", "physical"):
             raise ValueError(f"support {support!r} must be 'prior' or 'physical'")
@@ -297,7 +311,8 @@ class RegularizedParticleFilter:
         cumulative ``resets`` and ``missing`` measurements, ``best_sigma`` (the best
         particle's distance from the measurement in standard deviations) and
         ``lost`` (0/1; :class:`~dcee_abs.estimation.health.LostMonitor`), ``widened`` and
-        ``low_friction`` (0/1: the wide or the low-friction prior is the prior now)."""
+        ``low_friction`` (0/1: the wide or the low-friction prior is the prior now) and
+        ``settled`` (0/1: the settled regulariser is the one in use)."""
         return self._diag
 
     # ------------------------------------------------------------------ run
@@ -315,6 +330,7 @@ class RegularizedParticleFilter:
         self._active_prior = self.prior
         self._widen = False
         self._k = 0                                # updates since the first measurement
+        self._since_reset = 0                      # updates since the start or a reset
         self._reset_at: list[int] = []             # updates at which the last resets came
         self._low = False
         self._low_for = 0                          # updates in a row with E[D] below the line
@@ -389,6 +405,7 @@ class RegularizedParticleFilter:
                 P, values=self._observed(), weights=self._w, y=np.asarray(y, dtype=float),
                 variance=self._variance())
         self._k += 1
+        self._since_reset = 0 if reset else self._since_reset + 1
         if reset and not switched:
             self._count_reset()
         if reset:
@@ -477,6 +494,8 @@ class RegularizedParticleFilter:
             loglik = self.likelihood.log_likelihood(self._observed()[:, :3], y, self._scale)
             if self.health.update(float(loglik.max()), int(usable.sum())):
                 self._widen = self.wide_prior is not None
+            if self.health.lost:
+                self._since_reset = 0              # (lost: the belief is not settled)
             n_eff = kernels.reweight(ps.log_weights, loglik, w)
             mean_D = self._mean_D(w)
             K_o = self.threshold.gain(mean_D)          # eq. (19)
@@ -501,8 +520,17 @@ class RegularizedParticleFilter:
                       "best_sigma": self.health.best_sigma, "lost": float(self.health.lost),
                       "widened": float(self._active_prior is self.wide_prior),
                       "low_friction": float(self._active_prior is self.low_friction_prior),
-                      "rejected": float(self._rejected)}
+                      "rejected": float(self._rejected),
+                      "settled": float(self._settled())}
         return post
+
+    def _settled(self) -> bool:
+        """A settled regulariser is given and ``settle_time`` has passed since the
+        start, the last reset and the last update at which the filter was lost."""
+        return self.settled_regulariser is not None and self._since_reset >= self._settle_steps
+
+    def _regulariser_now(self):
+        return self.settled_regulariser if self._settled() else self.regulariser
 
     def _mean_D(self, w: np.ndarray) -> float:
         """``E[D]`` under the weights ``w`` (eq. 17 on the D column)."""
@@ -512,7 +540,8 @@ class RegularizedParticleFilter:
 
     def _resample_move(self, y: np.ndarray, w: np.ndarray, loglik: np.ndarray) -> float:
         ps = self.particles
-        S = weighted_covariance(ps.values, w) if self.regulariser is not None else None
+        regulariser = self._regulariser_now()
+        S = weighted_covariance(ps.values, w) if regulariser is not None else None
         idx = self.resampler.resample(w, self._rng)
         values = take_rows(ps.values, idx)
         ps.log_weights = np.zeros(self.n)
@@ -522,11 +551,11 @@ class RegularizedParticleFilter:
         offset = None if self._obs is None else self._obs[idx] - values[:, :3]
         if ring is not None:
             ring.take(idx)
-        if self.regulariser is None:
+        if regulariser is None:
             ps.values = values
             self._obs = None
             return 0.0
-        proposals = self.regulariser.regularise(values, S, self._rng)
+        proposals = regulariser.regularise(values, S, self._rng)
         allowed = self._allowed
         if self.move is None:
             keep = allowed(proposals)

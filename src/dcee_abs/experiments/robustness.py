@@ -12,7 +12,8 @@ beside the oracle's on the same road and seed; the worst run counts.  With
 :class:`~dcee_abs.control.safety.LockGuard`, and the wide prior);
 ``dcee-paper`` is the paper's controller, ``dcee+held`` DCEE with the held peak
 (``held_peak``, 0.9.12), ``dcee+dfloor0.5`` DCEE with the D jitter floors halved
-(0.9.13; :data:`VARIANTS` has the others).
+(0.9.13), ``dcee+settle`` halved only once the belief has settled (0.9.14;
+:data:`VARIANTS` has the others).
 ``--groups`` runs only some of the road groups (``world``, ``ice``, ``change``,
 ``paper``).  Plots of each controller's ratio against C, D and the peak slip go
 beside the file (:func:`~dcee_abs.experiments.where.plot`), and so does every run,
@@ -86,6 +87,11 @@ VARIANTS = {"dcee-paper": ("dcee", dict(_OFF)),
             "dcee+dfloor0.5": ("dcee", {"roughening": _scaled(DEFAULT_ROUGHENING, 5, 0.5),
                                         "relative_roughening":
                                             _scaled(DEFAULT_RELATIVE_ROUGHENING, 5, 0.5)}),
+            # (0.9.14: halved only once the belief has settled, 0.5 s after the start,
+            # a reset or being lost)
+            "dcee+settle": ("dcee", {"settled_roughening": _scaled(DEFAULT_ROUGHENING, 5, 0.5),
+                                     "settled_relative_roughening":
+                                         _scaled(DEFAULT_RELATIVE_ROUGHENING, 5, 0.5)}),
             "dcee+mix+guard": ("dcee", {**_OFF, "prior": MIXED_PRIOR, "guard": True}),
             "dcee+mix0.1+guard": ("dcee", {**_OFF, "guard": True,
                                            "prior": MixturePrior((UniformPrior(), WORLD_PRIOR),
