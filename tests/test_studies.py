@@ -259,3 +259,8 @@ def test_a_resumed_robustness_study_writes_the_uninterrupted_ones_runs_byte_for_
     assert robustness.main(["--out", str(part), *argv]) == 0
     assert (part.with_suffix(".runs.csv").read_bytes()
             == whole.with_suffix(".runs.csv").read_bytes())
+
+
+def test_reports_say_one_worker_in_the_singular():
+    from dcee_abs.experiments.common import workers_text
+    assert workers_text(1) == "1 worker" and workers_text(2) == "2 workers"

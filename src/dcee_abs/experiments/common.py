@@ -166,6 +166,11 @@ def labelled_controller(label: str, variants: dict):
     return make_controller(name, **settings)
 
 
+def workers_text(n: int) -> str:
+    """``"1 worker"`` or ``"n workers"`` (the reports' wall-time line)."""
+    return f"{n} worker" if n == 1 else f"{n} workers"
+
+
 def table(header, rows) -> str:
     """A Markdown table."""
     out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]

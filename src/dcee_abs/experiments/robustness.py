@@ -40,7 +40,7 @@ from ..estimation.prior import MIXED_PRIOR, WORLD_PRIOR, MixturePrior, UniformPr
 from ..control.dcee import (DEFAULT_RELATIVE_ROUGHENING, DEFAULT_ROUGHENING, HELD_PEAK_TIME,
                            PAPER_SETTINGS as _OFF)
 from . import where
-from .common import Journal, labelled_controller, run_parallel, table, write_lines
+from .common import Journal, labelled_controller, run_parallel, table, workers_text, write_lines
 
 #: The ice surface of the changing roads (peak friction 0.1).
 ICE_TEXT = "12,1.5,0.1,0.5"
@@ -157,7 +157,7 @@ def main(argv=None) -> int:
              f"{' '.join(args.controllers)}"
              + ("" if tuple(args.groups) == GROUPS else f" --groups {' '.join(args.groups)}")
              + "`)", "",
-             f"{len(jobs)} runs, {wall:.0f} s on {args.workers} workers"
+             f"{len(jobs)} runs, {wall:.0f} s on {workers_text(args.workers)}"
              + (f" ({resumed} of them from the journal of an earlier start, their time not "
                 "counted)" if resumed else "") + f": {args.world} world "
              f"surfaces from 20 m/s, {args.ice} ice-like ones from 10, 20 and 30 m/s, "

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from .. import simulate
 from ..control.rule import RuleBasedABS
-from .common import run_cell, run_parallel, table, write_lines
+from .common import run_cell, run_parallel, table, workers_text, write_lines
 
 #: The paper's roads, its change, and an ice curve (B, C, D, E = 4, 2, 0.1, 1, a common
 #: ice set of the Magic Formula tables).
@@ -101,7 +101,7 @@ def main(argv=None) -> int:
              f"dcee_abs.experiments.rule_study --seeds {args.seeds} --actuator {args.actuator}`)",
              "", f"{len(settings)} settings x {len(ROADS)} roads ({', '.join(ROADS)}) x "
              f"{args.seeds} seed(s), from 20 m/s, brake `{args.actuator}`: {len(jobs)} runs, "
-             f"{wall:.0f} s on {args.workers} workers. Qualifies: every run stopped and no front "
+             f"{wall:.0f} s on {workers_text(args.workers)}. Qualifies: every run stopped and no front "
              f"lock above 15 km/h longer than 0.1 s ({qualified} of {len(settings)} do). Ratio: "
              "stop distance over the analytic bound, worst and mean over the roads and seeds. "
              "The ten best by worst ratio (qualified first), then the present defaults; "
@@ -133,7 +133,7 @@ def _ablation(args) -> int:
              f"dcee_abs.experiments.rule_study --ablation --seeds {args.seeds}`)", "",
              f"The defaults ({RuleBasedABS().describe()}) with one part off in turn, "
              f"{len(ROADS)} roads ({', '.join(ROADS)}) x {args.seeds} seed(s) from 20 m/s, "
-             f"front brakes: {len(jobs)} runs, {wall:.0f} s on {args.workers} workers. Each "
+             f"front brakes: {len(jobs)} runs, {wall:.0f} s on {workers_text(args.workers)}. Each "
              "cell: worst / mean ratio of the stop distance to the analytic bound over the "
              "roads and seeds, and the longest front lock above 15 km/h.", "",
              table(["setting", "ideal brake", "hydraulic preset"], rows), ""]

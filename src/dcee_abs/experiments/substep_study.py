@@ -32,7 +32,7 @@ from .. import simulate
 from ..control.dcee import DCEEController
 from ..estimation.model import DoubleCornerModel
 from ..road import parse_road
-from .common import run_parallel, table, write_lines
+from .common import run_parallel, table, workers_text, write_lines
 
 SPEEDS = (20.0, 10.0, 5.0, 3.0, 2.0, 1.5, 1.0, 0.8, 0.6)
 RATIOS = (1.0, 2.0)
@@ -149,7 +149,7 @@ def part_closed_loop(seeds: int, workers: int) -> list[str]:
               "D error at the end %, mean / worst (seeds 0-2)", "step us median / p99"]
     return ["## Closed loop", "",
             f"{len(jobs)} DCEE stops from 20 m/s at the defaults but the sub-step rule, seeds "
-            f"0..{seeds - 1}, {wall:.0f} s on {workers} workers (step times with two runs "
+            f"0..{seeds - 1}, {wall:.0f} s on {workers_text(workers)} (step times with two runs "
             "sharing the machine). Change: against the rule of 0.2, in standard errors of "
             "the difference of the means.", "", table(header, rows), ""]
 
