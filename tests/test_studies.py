@@ -264,3 +264,11 @@ def test_a_resumed_robustness_study_writes_the_uninterrupted_ones_runs_byte_for_
 def test_reports_say_one_worker_in_the_singular():
     from dcee_abs.experiments.common import workers_text
     assert workers_text(1) == "1 worker" and workers_text(2) == "2 workers"
+
+
+def test_dcee_plus_settle_is_now_dcee_and_minus_settle_the_old_defaults():
+    from dcee_abs.experiments.robustness import VARIANTS, _controller as controller
+    assert controller("dcee+settle").describe() == controller("dcee").describe()
+    old = controller("dcee-settle")
+    assert old.settled is None and "settled" not in old.describe()
+    assert VARIANTS["dcee-settle"][1] == {"settle_time": None}

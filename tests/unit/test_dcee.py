@@ -408,16 +408,27 @@ def test_by_default_dcee_aims_at_the_whole_peak():
     assert c.diagnostics["held_share"] == 1.0
 
 
-def test_settled_floors_reach_the_filter_and_default_to_none():
-    from dcee_abs.control.dcee import DEFAULT_RELATIVE_ROUGHENING, DEFAULT_ROUGHENING
-    plain = _ready()
-    assert plain.filter.settled_regulariser is None and "settled" not in plain.describe()
-    half = tuple(v / 2 if i == 5 else v for i, v in enumerate(DEFAULT_ROUGHENING))
-    c = _ready(settled_roughening=half, settle_time=0.2)
+def test_settled_floors_reach_the_filter_and_are_off_in_the_papers_settings():
+    from dcee_abs.control.dcee import (DEFAULT_RELATIVE_ROUGHENING, DEFAULT_ROUGHENING,
+                                       DEFAULT_SETTLED_RELATIVE_ROUGHENING,
+                                       DEFAULT_SETTLED_ROUGHENING, PAPER_SETTINGS)
+    # the defaults: both D floors halved once settled, 0.5 s
+    c = _ready()
     reg, settled = c.filter.regulariser, c.filter.settled_regulariser
     assert reg.floor == DEFAULT_ROUGHENING and reg.relative_floor == DEFAULT_RELATIVE_ROUGHENING
-    # (the relative floor not given: the first one's)
-    assert settled.floor == half and settled.relative_floor == DEFAULT_RELATIVE_ROUGHENING
+    assert settled.floor == DEFAULT_SETTLED_ROUGHENING
+    assert settled.relative_floor == DEFAULT_SETTLED_RELATIVE_ROUGHENING
+    assert settled.floor[5] == DEFAULT_ROUGHENING[5] / 2
+    assert settled.relative_floor[5] == DEFAULT_RELATIVE_ROUGHENING[5] / 2
+    assert c.filter._settle_steps == 500 and "settled after 0.5 s" in c.describe()
+    # never settled: the first floors throughout
+    for off in (_ready(settle_time=None), _ready(**PAPER_SETTINGS)):
+        assert off.filter.settled_regulariser is None and "settled" not in off.describe()
+    # given floors and time; None is no floor once settled
+    c = _ready(settled_roughening=None, settle_time=0.2)
+    assert c.filter.settled_regulariser.floor is None
+    assert c.filter.settled_regulariser.relative_floor == DEFAULT_SETTLED_RELATIVE_ROUGHENING
     assert c.filter._settle_steps == 200 and "settled after 0.2 s" in c.describe()
-    with pytest.raises(ValueError, match="settle_time"):
-        DCEEController(settle_time=float("nan"))
+    for bad in (float("nan"), -0.1, True):
+        with pytest.raises(ValueError, match="settle_time"):
+            DCEEController(settle_time=bad)

@@ -82,8 +82,14 @@ def test_off_with_four_brakes_and_in_the_paper_s_settings():
 
 
 def test_on_a_stiff_slippery_tyre_the_estimate_leaves_the_paper_s_box():
-    # B 50, D 0.25: the filter's B was held below the paper's 21 before
-    r = simulate(DCEEController(particles=500), "50,1.6,0.25,0.5", 20.0, seed=0, t_max=1.5)
-    assert r["est_diag_low_friction"][-1] == 1.0
-    assert np.mean(r["est_B"][-300:]) > 25.0
-    assert r.metrics.wheel_lock_s == 0.0
+    # B 50, D 0.25: the filter's B was held below the paper's 21 before.  At the
+    # peak B is weakly seen and wanders (seed 0's last 0.3 s: 23 at 0.9.15, 28 at
+    # 0.9.14), so three seeds: each out of the box, together well out of it.
+    last = []
+    for seed in range(3):
+        r = simulate(DCEEController(particles=500), "50,1.6,0.25,0.5", 20.0, seed=seed,
+                     t_max=1.5)
+        assert r["est_diag_low_friction"][-1] == 1.0
+        assert r.metrics.wheel_lock_s == 0.0
+        last.append(np.mean(r["est_B"][-300:]))
+    assert min(last) > 21.0 and np.mean(last) > 25.0

@@ -58,6 +58,13 @@ DEFAULT_ROUGHENING = (0.0, 0.0, 0.0, 0.1, 0.01, 0.01, 0.1)
 #: Floor in proportion to the mean of each component, the larger floor applying:
 #: 1.5 % of the believed peak D (see docs/dcee.md).
 DEFAULT_RELATIVE_ROUGHENING = (0.0, 0.0, 0.0, 0.0, 0.0, 0.015, 0.0)
+#: The two floors once the belief has settled (``settle_time``): both D floors halved,
+#: 0.005 absolute and 0.75 % relative (since 0.9.15; docs/robustness.md, "0.9.14").
+DEFAULT_SETTLED_ROUGHENING = (0.0, 0.0, 0.0, 0.1, 0.01, 0.005, 0.1)
+DEFAULT_SETTLED_RELATIVE_ROUGHENING = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0075, 0.0)
+#: Time since the start, the last retrogressive reset and the last update at which
+#: the filter was lost after which the belief counts as settled [s].
+DEFAULT_SETTLE_TIME = 0.5
 #: Force-gap reset: (relative gap (F*_bar - F_bar) / F*_bar, seconds it must last).
 DEFAULT_GAP_RESET = (0.15, 0.05)
 #: Prediction horizon: (fraction of the believed peak slip, most periods) (see
@@ -73,7 +80,8 @@ HELD_PEAK_TIME = 0.05
 #: both since 0.9.0 (``docs/robustness.md``: off the paper's roads the paper's
 #: controller held wheels locked for seconds).
 PAPER_SETTINGS = {"guard": False, "wide_prior": False, "horizon_fraction": 0.0,
-                  "brake_horizon": False, "low_friction_prior": False, "held_peak": None}
+                  "brake_horizon": False, "low_friction_prior": False, "held_peak": None,
+                  "settle_time": None}
 #: Speed above which the told brake's lag extends the prediction horizon [m/s] (15 km/h;
 #: below it the wheel's time constant is so short that predicting 12 ms took most of
 #: the 1 ms budget, and the stop has less than a metre to go on dry).
@@ -119,14 +127,18 @@ class DCEEController:
         A further floor, in proportion to each component's mean over the
         particles (default: 1.5 % on D); the larger floor applies.  None: off.
     settled_roughening, settled_relative_roughening : tuple of 7 floats or None
-        The two floors once the filter's belief has settled (``settle_time``
-        after the start, the last retrogressive reset and the last time it was
-        lost; see :class:`~dcee_abs.estimation.RegularizedParticleFilter`'s
-        ``settled_regulariser``).  None for both (default): ``roughening`` and
-        ``relative_roughening`` throughout.  Given one, the other defaults to its
-        first floor.
-    settle_time : float
-        That time [s] (default 0.5).
+        The two floors, as ``roughening`` and ``relative_roughening``, once the
+        filter's belief has settled: ``settle_time`` after the start, the last
+        retrogressive reset and the last update at which it was lost (see
+        :class:`~dcee_abs.estimation.RegularizedParticleFilter`'s
+        ``settled_regulariser``).  Default (since 0.9.15): both D floors halved,
+        0.005 and 0.75 % (world60 over the oracle 1.0411 / 1.1757 / 1.3958 against
+        1.0486 / 1.1592 / 1.4171 without, ice and the changes better too;
+        ``docs/robustness.md``).  None: no such floor once settled.
+    settle_time : float or None
+        That time [s] (default 0.5).  None: the belief never counts as settled and
+        the first two floors apply throughout (the defaults before 0.9.15; off in
+        :data:`PAPER_SETTINGS`).
     gap_reset : (float, float) or None
         ``(g, T)``: when the chosen action's predicted force stays below its
         predicted peak by more than the fraction ``g`` for ``T`` seconds, the
@@ -322,8 +334,10 @@ class DCEEController:
                  rear_friction_share: float = 1.0, horizon_fraction: float = DEFAULT_HORIZON[0],
                  horizon_max: int = DEFAULT_HORIZON[1], brake_horizon: bool = True,
                  ring_extrapolation: bool = True, ring_windows: bool = False,
-                 held_peak: float | None = None, settled_roughening=None,
-                 settled_relative_roughening=None, settle_time: float = 0.5) -> None:
+                 held_peak: float | None = None,
+                 settled_roughening=DEFAULT_SETTLED_ROUGHENING,
+                 settled_relative_roughening=DEFAULT_SETTLED_RELATIVE_ROUGHENING,
+                 settle_time: float | None = DEFAULT_SETTLE_TIME) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
             raise ValueError(f"actions {actions!r} must be two or more finite increments")
@@ -349,13 +363,12 @@ class DCEEController:
         self.step_ratio = float(step_ratio)
         self.step_ratio_below = float(step_ratio_below)
         self.relative_roughening = relative_roughening
-        self.settled = (None if settled_roughening is None and settled_relative_roughening is None
-                        else (roughening if settled_roughening is None else settled_roughening,
-                              relative_roughening if settled_relative_roughening is None
-                              else settled_relative_roughening))
-        if not (settle_time >= 0 and math.isfinite(settle_time)):
-            raise ValueError(f"settle_time {settle_time!r} s must be >= 0 and finite")
-        self.settle_time = float(settle_time)
+        if settle_time is not None and (isinstance(settle_time, bool) or not (
+                settle_time >= 0 and math.isfinite(settle_time))):
+            raise ValueError(f"settle_time {settle_time!r} s must be >= 0 and finite, or None")
+        self.settle_time = None if settle_time is None else float(settle_time)
+        self.settled = (None if settle_time is None
+                        else (settled_roughening, settled_relative_roughening))
         prior = named_prior(prior)
         if prior is not None and not isinstance(prior, PRIORS):
             raise ValueError(f"prior {prior!r} must be a UniformPrior or MixturePrior")
@@ -470,7 +483,7 @@ class DCEEController:
             else self.low_friction_prior,
             regulariser=_regulariser(self.roughening, self.relative_roughening),
             settled_regulariser=None if self.settled is None else _regulariser(*self.settled),
-            settle_time=self.settle_time,
+            settle_time=0.0 if self.settle_time is None else self.settle_time,
             ring=RingHistory(context.dt) if (self.ring_windows and self.faults is not None
                                              and ring_teeth(context.wheel_sensor)) else None)
         if self._four_refused(context):

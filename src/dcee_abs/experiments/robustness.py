@@ -12,8 +12,9 @@ beside the oracle's on the same road and seed; the worst run counts.  With
 :class:`~dcee_abs.control.safety.LockGuard`, and the wide prior);
 ``dcee-paper`` is the paper's controller, ``dcee+held`` DCEE with the held peak
 (``held_peak``, 0.9.12), ``dcee+dfloor0.5`` DCEE with the D jitter floors halved
-(0.9.13), ``dcee+settle`` halved only once the belief has settled (0.9.14;
-:data:`VARIANTS` has the others).
+(0.9.13), ``dcee+settle`` halved only once the belief has settled (0.9.14, the
+defaults since 0.9.15), ``dcee-settle`` the defaults before (:data:`VARIANTS` has
+the others).
 ``--groups`` runs only some of the road groups (``world``, ``ice``, ``change``,
 ``paper``).  Plots of each controller's ratio against C, D and the peak slip go
 beside the file (:func:`~dcee_abs.experiments.where.plot`), and so does every run,
@@ -37,8 +38,9 @@ from .. import InputError, simulate
 from ..metrics import FMVSS_LOCK_TIME
 from ..road import ICE, WORLD, parse_road
 from ..estimation.prior import MIXED_PRIOR, WORLD_PRIOR, MixturePrior, UniformPrior
-from ..control.dcee import (DEFAULT_RELATIVE_ROUGHENING, DEFAULT_ROUGHENING, HELD_PEAK_TIME,
-                           PAPER_SETTINGS as _OFF)
+from ..control.dcee import (DEFAULT_RELATIVE_ROUGHENING, DEFAULT_ROUGHENING,
+                           DEFAULT_SETTLE_TIME, DEFAULT_SETTLED_RELATIVE_ROUGHENING,
+                           DEFAULT_SETTLED_ROUGHENING, HELD_PEAK_TIME, PAPER_SETTINGS as _OFF)
 from . import where
 from .common import Journal, labelled_controller, run_parallel, table, workers_text, write_lines
 
@@ -88,10 +90,13 @@ VARIANTS = {"dcee-paper": ("dcee", dict(_OFF)),
                                         "relative_roughening":
                                             _scaled(DEFAULT_RELATIVE_ROUGHENING, 5, 0.5)}),
             # (0.9.14: halved only once the belief has settled, 0.5 s after the start,
-            # a reset or being lost)
-            "dcee+settle": ("dcee", {"settled_roughening": _scaled(DEFAULT_ROUGHENING, 5, 0.5),
+            # a reset or being lost; the defaults since 0.9.15, and ``dcee-settle``
+            # the defaults of 0.9.11 to 0.9.14, halved never)
+            "dcee+settle": ("dcee", {"settled_roughening": DEFAULT_SETTLED_ROUGHENING,
                                      "settled_relative_roughening":
-                                         _scaled(DEFAULT_RELATIVE_ROUGHENING, 5, 0.5)}),
+                                         DEFAULT_SETTLED_RELATIVE_ROUGHENING,
+                                     "settle_time": DEFAULT_SETTLE_TIME}),
+            "dcee-settle": ("dcee", {"settle_time": None}),
             "dcee+mix+guard": ("dcee", {**_OFF, "prior": MIXED_PRIOR, "guard": True}),
             "dcee+mix0.1+guard": ("dcee", {**_OFF, "guard": True,
                                            "prior": MixturePrior((UniformPrior(), WORLD_PRIOR),
