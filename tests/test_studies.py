@@ -23,9 +23,16 @@ def test_the_fault_matrix_writes_one_row_per_case(tmp_path, monkeypatch):
                                     "toothed wheel sensors", "no body-speed sensor",
                                     "zero:omega_r@0.3", "bias:U:+10%@0"]
     assert all(r[4] == "1/1" for r in rows)                     # every run stopped
-    assert [r[8] for r in rows[:5]] == ["0/1"] * 5               # no false alarm
-    assert rows[5][8].startswith("1/1, worst 0.0")               # the zero: declared at once
-    assert rows[6][8].startswith("1/1, worst 0.0")               # the bias: at the start vote
+    assert [r[9] for r in rows[:5]] == ["0/1"] * 5               # no false alarm
+    assert rows[5][9].startswith("1/1, worst 0.0")               # the zero: declared at once
+    assert rows[6][9].startswith("1/1, worst 0.0")               # the bias: at the start vote
+    # the brake's bound: for the hydraulic rows only, longer than the ideal car's
+    assert [r[2] for r in rows[:4]] == ["ideal", "hydraulic", "ideal", "hydraulic"]
+    for r in rows:
+        if r[2] == "hydraulic":
+            assert 1.0 <= float(r[6]) < float(r[5])
+        else:
+            assert r[6] == "-"
 
 
 def test_the_robustness_study_lists_every_run_that_does_not_stop():

@@ -20,19 +20,19 @@ the Python API.
 from .control import CONTROLLERS, Controller, make_controller
 from .env import BrakingEnv
 from .errors import InputError
-from .metrics import BrakingBound, RunMetrics, decel_bound, stopping_bound
+from .metrics import BrakingBound, RunMetrics, brake_bound, decel_bound, stopping_bound
 from .road import (DRY, SNOW, WET, ChangingRoad, DistanceSwitchRoad, Surface, TimeSwitchRoad,
                    UniformRoad, magic_formula, parse_road, parse_surface, slip_ratio)
 from .sensors import SpeedSensors
 from .simulation import SimulationResult, simulate
 from .vehicle import SevenDofPlant, VehicleParams, jaguar_xj
 
-__version__ = "0.9.15"
+__version__ = "0.9.16"
 
 __all__ = [
     "simulate", "SimulationResult", "BrakingEnv", "Controller", "CONTROLLERS", "make_controller",
     "Surface", "DRY", "WET", "SNOW", "parse_surface", "parse_road", "UniformRoad",
     "TimeSwitchRoad", "DistanceSwitchRoad", "ChangingRoad", "magic_formula", "slip_ratio", "VehicleParams", "jaguar_xj",
     "SevenDofPlant", "SpeedSensors", "BrakingBound", "RunMetrics", "decel_bound",
-    "stopping_bound", "InputError", "__version__",
+    "stopping_bound", "brake_bound", "InputError", "__version__",
 ]

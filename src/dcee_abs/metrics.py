@@ -11,6 +11,10 @@ and, on a changing road, the same piecewise in time or distance.  Rear tyres and
 wheel inertia are left out; the suspension transient can briefly beat the
 quasi-static load, so a ratio a hair below 1 is possible.
 
+:func:`brake_bound` is the same bound for a brake whose torque can rise only so
+fast (the hydraulic preset of SPEC 12): the ramp at the start and the climb after
+a change to more grip, which no controller of that brake can avoid.
+
 With four-wheel braking (``brakes="all"``, SPEC 13) both axles are at their
 peak, ``m a = mu*_f F_zf(a) + mu*_r F_zr(a)``: on one surface whose curve is
 the same at every load, ``a* = mu* g``.  On a road that changes in distance
@@ -169,6 +173,68 @@ def _integrated_bound(road, v0, v_stop, vehicle, brakes="front", h=1e-4, t_max=6
         v -= a * h
         t += h
     raise InputError("the ideal car does not stop within 600 s on this road")
+
+
+def brake_bound(road: Road, v0: float, v_stop: float, vehicle: VehicleParams, actuator,
+                h: float = 1e-4, t_max: float = 600.0) -> BrakingBound:
+    """Shortest stop with front brakes whose torque can rise only so fast (SPEC 12).
+
+    The analytic bound (:func:`stopping_bound`) with the front axle's force also at
+    most ``2 T(t) / R``, where the torque ``T`` of each front brake stays 0 for
+    the actuator's dead time and then rises at most at its ``rate`` [N m/s] (and
+    to at most ``vehicle.brake_torque_max``); it follows the peak down at once
+    when the road gets worse.  So it counts the ramp at the start and the climb
+    after a change to more grip, which no controller of this brake can avoid,
+    and nothing else.  Left out, so that it stays a bound: the lag's time
+    constant (a command at the torque limit rises at the rate to within
+    ``rate tau`` of it: 2700 N m for the preset), the fall of the torque after a
+    change to less grip, and the wheels' own spin-down (at most
+    ``2 I_w kappa* v0 / R^2`` of impulse, about 0.2 % of the car's momentum on
+    dry).  Integrated in steps of ``h`` [s] of constant deceleration.
+
+    Parameters
+    ----------
+    road : Road
+    v0, v_stop : float
+        Start and stop speeds [m/s].
+    vehicle : VehicleParams
+    actuator : IdealBrake, HydraulicBrake or str
+        The brake (:func:`~dcee_abs.vehicle.actuator.parse_actuator` text too);
+        the ideal brake gives :func:`stopping_bound` itself.
+
+    Returns
+    -------
+    BrakingBound
+    """
+    from .vehicle.actuator import IdealBrake, parse_actuator
+    actuator = parse_actuator(actuator)
+    if isinstance(actuator, IdealBrake):
+        return stopping_bound(road, v0, v_stop, vehicle)
+    if v0 <= v_stop:
+        return BrakingBound(0.0, 0.0)
+    v = vehicle
+    to_decel = 2.0 / (v.R * v.m)          # front axle: two brakes, force 2 T / R
+    peaks: dict[int, float] = {}
+    x = T = 0.0
+    speed = v0
+    for k in range(math.ceil(t_max / h)):
+        t = k * h                           # (not a running sum: a change at 1 s is met on time)
+        front, _ = road.surfaces_at(t, x, x - v.L)
+        a_peak = peaks.get(id(front))
+        if a_peak is None:
+            a_peak = peaks[id(front)] = surface_decel_bound(front, v)
+        T_start = T
+        if t + h > actuator.dead:          # rising at the rate once the dead time is over
+            T = min(T + actuator.rate * (t + h - max(t, actuator.dead)), v.brake_torque_max)
+        T = min(T, a_peak / to_decel)      # no use beyond the peak
+        a = min(a_peak, to_decel * 0.5 * (min(T_start, a_peak / to_decel) + T))
+        if a > 0 and speed - a * h <= v_stop:
+            tau = (speed - v_stop) / a
+            return BrakingBound(x + speed * tau - 0.5 * a * tau ** 2, t + tau)
+        x += speed * h - 0.5 * a * h * h
+        speed -= a * h
+    raise InputError(f"the brake {actuator.describe()} does not stop the ideal car within "
+                     f"{t_max:g} s on this road")
 
 
 @dataclass(frozen=True)

@@ -18,11 +18,14 @@ weighing each particle by its own mean over a toothed ring's interval
 
 from __future__ import annotations
 
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
-from .. import simulate
+from .. import jaguar_xj, simulate
+from ..metrics import brake_bound
+from ..road import parse_road
 from ..faults import FaultySensors, parse_fault
 from ..sensors import SpeedSensors, ToothedWheelSensors
 from .common import labelled_controller, run_parallel, study_parser, table, workers_text, write_lines
@@ -66,15 +69,24 @@ def _one(job):
     r = simulate(labelled_controller(controller, VARIANTS), road, 20.0, seed=seed,
                  sensors=_sensors(fault), actuator=actuator)
     m, s = r.metrics, r.signals
+    bound = _brake_bound(road, actuator, r.settings["v_stop_mps"])
     declared = s.get("ctrl_fault_declared")
     first = (float(s["time"][int(np.argmax(declared > 0))])
              if declared is not None and declared.max() > 0 else None)
     fallback = s.get("ctrl_fallback")
     return {"stopped": m.stopped, "distance": m.stop_distance_m if m.stopped else None,
-            "ratio": m.distance_ratio if m.stopped else None, "longest": m.wheel_lock_longest_s,
+            "ratio": m.distance_ratio if m.stopped else None,
+            "brake_ratio": m.stop_distance_m / bound if m.stopped else None,
+            "longest": m.wheel_lock_longest_s,
             "declared": first, "handled": declared is not None,
             "fallback_s": float(fallback.sum() * r.settings["dt_s"]) if fallback is not None
             else 0.0}
+
+
+@lru_cache(maxsize=None)
+def _brake_bound(road: str, actuator: str, v_stop: float) -> float:
+    """The brake's bound of the stop from 20 m/s [m] (:func:`~dcee_abs.metrics.brake_bound`)."""
+    return brake_bound(parse_road(road), 20.0, v_stop, jaguar_xj(), actuator).distance
 
 
 def jobs_for(controllers, seeds):
@@ -102,6 +114,7 @@ def rows_of(got, controllers, seeds):
             clean = {j: got[(c, j[1], j[2], None, "ideal")] for j, _ in runs}
             stopped = sum(res["stopped"] for _, res in runs)
             ratios = [res["ratio"] for _, res in runs if res["stopped"]]
+            brake_ratios = [res["brake_ratio"] for _, res in runs if res["stopped"]]
             over = [res["distance"] / clean[j]["distance"] for j, res in runs
                     if res["stopped"] and clean[j]["stopped"]]
             handled = all(res["handled"] for _, res in runs)
@@ -118,6 +131,7 @@ def rows_of(got, controllers, seeds):
             rows.append([c, case or "none", act, ", ".join(roads).replace("@0.5s", ""),
                          f"{stopped}/{len(runs)}",
                          f"{max(ratios):.3f}" if ratios else "-",
+                         f"{max(brake_ratios):.3f}" if act != "ideal" and brake_ratios else "-",
                          ("-" if case is None and act == "ideal" else
                           f"{max(over):.3f}" if over else "-"),
                          f"{max(res['longest'] for _, res in runs):.3f}", declared,
@@ -126,7 +140,7 @@ def rows_of(got, controllers, seeds):
 
 
 HEADER = ["controller", "fault or case", "brake", "roads", "stopped", "worst ratio to bound",
-          "worst over fault-free", "longest lock s", "declared (after the fault)",
+          "worst ratio to the brake's bound", "worst over fault-free", "longest lock s", "declared (after the fault)",
           "longest fallback s"]
 
 
@@ -149,7 +163,10 @@ def main(argv=None) -> int:
              f"--seeds {args.seeds} --controllers {' '.join(args.controllers)}"
              + (f" --case '{args.case}'" if args.case else "") + "`)", "",
              f"{len(jobs)} runs, {wall:.0f} s on {workers_text(args.workers)}, from 20 m/s, seeds "
-             f"0..{args.seeds - 1}. Ratio: stop distance over the analytic bound. Over "
+             f"0..{args.seeds - 1}. Ratio: stop distance over the analytic bound. The "
+             "brake's bound: the analytic bound with the brake's torque rising at its rate "
+             "after its dead time (`metrics.brake_bound`; what no controller of that brake "
+             "can beat), for the hydraulic rows. Over "
              "fault-free: the distance over the same controller's fault-free run (ideal "
              "brake) on the same road and seed. Longest lock: the longest continuous front "
              "lock above 15 km/h. Declared: for a fault, in how many runs the fault handling "
