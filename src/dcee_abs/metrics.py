@@ -185,12 +185,14 @@ def brake_bound(road: Road, v0: float, v_stop: float, vehicle: VehicleParams, ac
     to at most ``vehicle.brake_torque_max``); it follows the peak down at once
     when the road gets worse.  So it counts the ramp at the start and the climb
     after a change to more grip, which no controller of this brake can avoid,
-    and nothing else.  Left out, so that it stays a bound: the lag's time
-    constant (a command at the torque limit rises at the rate to within
-    ``rate tau`` of it: 2700 N m for the preset), the fall of the torque after a
-    change to less grip, and the wheels' own spin-down (at most
-    ``2 I_w kappa* v0 / R^2`` of impulse, about 0.2 % of the car's momentum on
-    dry).  Integrated in steps of ``h`` [s] of constant deceleration.
+    and nothing else.  Left out, as each only lengthens a real stop: the lag's
+    time constant (a command at the torque limit rises at the rate to within
+    ``rate tau`` of it: 2700 N m for the preset) and the torque's fall after a
+    change to less grip.  Left out too, as in :func:`stopping_bound`: the
+    wheels' own spin-down, which can lend the tyres at most ``2 I_w kappa* v0 /
+    R^2`` of impulse (0.3 % of the car's momentum on dry, slip 0.17), so a ratio
+    a hair below 1 is possible.  Integrated in steps of ``h`` [s] of constant
+    deceleration.
 
     Parameters
     ----------

@@ -140,8 +140,8 @@ def rows_of(got, controllers, seeds):
 
 
 HEADER = ["controller", "fault or case", "brake", "roads", "stopped", "worst ratio to bound",
-          "worst ratio to the brake's bound", "worst over fault-free", "longest lock s", "declared (after the fault)",
-          "longest fallback s"]
+          "worst ratio to the brake's bound", "worst over fault-free", "longest lock s",
+          "declared (after the fault)", "longest fallback s"]
 
 
 def main(argv=None) -> int:
