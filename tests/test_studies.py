@@ -80,6 +80,8 @@ def test_the_robustness_study_tables_the_groups_and_the_papers_roads(tmp_path, m
                             "--controllers", "csp", "--workers", "1", "--groups", "change"]) == 0
     text = out.read_text()
     assert "--controllers csp --groups change`" in text
+    assert "8 changes (ice = " in text                          # what ran, said
+    assert "world surfaces" not in text and "the paper's four roads" not in text
     assert [line.split(" | ")[1] for line in text.splitlines()
             if line.startswith("| csp |")] == ["change", "all"]
     assert "The paper's roads" not in text

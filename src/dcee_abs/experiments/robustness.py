@@ -103,6 +103,15 @@ VARIANTS = {"dcee-paper": ("dcee", dict(_OFF)),
                                                                  (0.9, 0.1))})}
 
 
+def _what_ran(args) -> str:
+    """The road groups of a study in words, only those it ran."""
+    parts = {"world": f"{args.world} world surfaces from 20 m/s" if args.world else "",
+             "ice": f"{args.ice} ice-like ones from 10, 20 and 30 m/s" if args.ice else "",
+             "change": f"{len(CHANGES)} changes (ice = {ICE_TEXT})",
+             "paper": "the paper's four roads"}
+    return ", ".join(parts[g] for g in GROUPS if g in args.groups and parts[g])
+
+
 def _controller(label: str):
     return labelled_controller(label, VARIANTS)
 
@@ -164,9 +173,7 @@ def main(argv=None) -> int:
              + "`)", "",
              f"{len(jobs)} runs, {wall:.0f} s on {workers_text(args.workers)}"
              + (f" ({resumed} of them from the journal of an earlier start, their time not "
-                "counted)" if resumed else "") + f": {args.world} world "
-             f"surfaces from 20 m/s, {args.ice} ice-like ones from 10, 20 and 30 m/s, "
-             f"{len(CHANGES)} changes (ice = {ICE_TEXT}), the paper's four roads; seeds "
+                "counted)" if resumed else "") + f": {_what_ran(args)}; seeds "
              f"0..{args.seeds - 1}. Over the oracle: stop distance over the oracle's on the same "
              "road and seed. Longest lock: the longest continuous front lock above 15 km/h "
              "(FMVSS 135 allows 0.1 s).", ""]
