@@ -139,6 +139,11 @@ class DCEEController:
         That time [s] (default 0.5).  None: the belief never counts as settled and
         the first two floors apply throughout (the defaults before 0.9.15; off in
         :data:`PAPER_SETTINGS`).
+    keep_force_sign : bool
+        The filter keeps only tyre curves whose force brakes at every slip up to
+        a locked wheel (``RegularizedParticleFilter(keep_force_sign=...)``; every
+        ``E <= 1`` does, the paper's prior reaches ``E = 2``).  Off by default
+        (the paper's filter) until measured (``docs/robustness.md``, 0.9.17).
     gap_reset : (float, float) or None
         ``(g, T)``: when the chosen action's predicted force stays below its
         predicted peak by more than the fraction ``g`` for ``T`` seconds, the
@@ -337,7 +342,8 @@ class DCEEController:
                  held_peak: float | None = None,
                  settled_roughening=DEFAULT_SETTLED_ROUGHENING,
                  settled_relative_roughening=DEFAULT_SETTLED_RELATIVE_ROUGHENING,
-                 settle_time: float | None = DEFAULT_SETTLE_TIME) -> None:
+                 settle_time: float | None = DEFAULT_SETTLE_TIME,
+                 keep_force_sign: bool = False) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
             raise ValueError(f"actions {actions!r} must be two or more finite increments")
@@ -413,6 +419,7 @@ class DCEEController:
                                       or not (held_peak > 0 and math.isfinite(held_peak))):
             raise ValueError(f"held_peak {held_peak!r} must be a time constant > 0 s or None")
         self.held_peak = None if held_peak is None else float(held_peak)
+        self.keep_force_sign = bool(keep_force_sign)
         self._largest_step = float(np.max(np.abs(actions)))
         self.filter: RegularizedParticleFilter | None = None
         self._resampler = StratifiedResampler()
@@ -437,6 +444,7 @@ class DCEEController:
                    else "")
                 + ("" if self.held_peak is None else
                    f", the peak held with the slip spread ({self.held_peak:g} s)")
+                + (", only curves that brake to a locked wheel" if self.keep_force_sign else "")
                 + ("" if self.prior is None else f", prior {self.prior}")
                 + (", when lost the world box (front brakes only)" if self._wide_default else
                    ", no wide prior" if self.wide_prior is None else
@@ -484,6 +492,7 @@ class DCEEController:
             regulariser=_regulariser(self.roughening, self.relative_roughening),
             settled_regulariser=None if self.settled is None else _regulariser(*self.settled),
             settle_time=0.0 if self.settle_time is None else self.settle_time,
+            keep_force_sign=self.keep_force_sign,
             ring=RingHistory(context.dt) if (self.ring_windows and self.faults is not None
                                              and ring_teeth(context.wheel_sensor)) else None)
         if self._four_refused(context):

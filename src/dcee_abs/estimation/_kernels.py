@@ -576,11 +576,16 @@ def inside_box(values, lo, hi, out):
 
 
 @njit(**KERNEL)
-def physical(values, out):
-    """Whether each particle's parameters are physical: ``B > 0, 0 < C <= 2, D > 0``."""
+def physical(values, keep_sign, out):
+    """Whether each particle's parameters are physical: ``B > 0, 0 < C <= 2, D > 0``;
+    with ``keep_sign`` also a force that brakes at every slip up to a locked wheel,
+    ``(1 - E) B + E atan(B) > 0`` (``prior.force_keeps_sign``)."""
     for i in range(values.shape[0]):
-        B, C, D = values[i, I_B], values[i, I_C], values[i, I_D]
-        out[i] = (B > 0.0) & (C > 0.0) & (C <= 2.0) & (D > 0.0)
+        B, C, D, E = values[i, I_B], values[i, I_C], values[i, I_D], values[i, I_E]
+        ok = (B > 0.0) & (C > 0.0) & (C <= 2.0) & (D > 0.0)
+        if keep_sign and ok:
+            ok = (1.0 - E) * B + E * math.atan(B) > 0.0
+        out[i] = ok
 
 
 @njit(**KERNEL)

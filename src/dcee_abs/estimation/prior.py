@@ -216,8 +216,26 @@ def named_prior(prior):
     return prior
 
 
-def physical(values: np.ndarray) -> np.ndarray:
-    """Mask of particles whose parameters are physical: ``B > 0, 0 < C <= 2, D > 0``."""
+def physical(values: np.ndarray, keep_sign: bool = False) -> np.ndarray:
+    """Mask of particles ``(n, 7)`` whose parameters are physical: ``B > 0, 0 < C <= 2,
+    D > 0``; with ``keep_sign`` also :func:`force_keeps_sign`."""
     out = np.empty(len(values), dtype=np.bool_)
-    kernels.physical(np.asarray(values, dtype=float), out)
+    kernels.physical(np.asarray(values, dtype=float), bool(keep_sign), out)
     return out
+
+
+def force_keeps_sign(params: np.ndarray) -> np.ndarray:
+    """Mask of parameter rows ``[B, C, D, E]`` (shape ``(..., 4)``) whose Magic Formula
+    brakes at every slip from 0 to a locked wheel.
+
+    The force of eq. (7), ``D sin(C atan(phi))`` with ``phi = (1 - E) B k + E atan(B k)``
+    (``k`` the slip's magnitude), has the sign of ``phi`` for ``0 < C <= 2``.  ``phi``
+    rises from 0 and, for ``E > 1``, falls again at large ``B k``, so it stays positive
+    up to a locked wheel (``k = 1``) exactly when ``(1 - E) B + E atan(B) > 0``.  Every
+    ``E <= 1`` (the physical set of Pacejka's Magic Formula, which the surfaces of
+    :mod:`dcee_abs.road.surfaces` obey) passes; the paper's prior reaches ``E = 2``,
+    where a curve with ``B = 10`` turns to a forward force at a slip of 0.23.
+    """
+    params = np.asarray(params, dtype=float)
+    B, E = params[..., 0], params[..., 3]
+    return (1.0 - E) * B + E * np.arctan(B) > 0.0

@@ -35,7 +35,7 @@ from .model import DoubleCornerModel
 from . import _kernels as kernels
 from .particles import (COL, FIELDS, ParticleSet, effective_sample_size, take_rows,
                         weighted_covariance, weighted_mean, weighted_variance)
-from .prior import PRIORS, MixturePrior, UniformPrior, physical
+from .prior import PRIORS, MixturePrior, UniformPrior, force_keeps_sign, physical
 from .regularisation import GaussianKernelRegulariser
 from .resampling import StratifiedResampler
 from .ring import RingHistory
@@ -45,6 +45,10 @@ from .threshold import AdaptiveThreshold
 
 #: Retrogressive trigger used unless told otherwise.
 DEFAULT_TRIGGER = "innovation"
+#: Times a prior draw whose force turns forward is drawn again (``keep_force_sign``):
+#: a prior with some such curves in its box keeps none after a few; one made of them
+#: only keeps them (they are then simply unlikely, as the paper's are).
+SIGN_REDRAWS = 50
 
 
 class Posterior:
@@ -219,6 +223,15 @@ class RegularizedParticleFilter:
         None (default): ``regulariser`` always.  Diagnostic ``settled`` (0/1).
     settle_time : float
         That time [s].
+    keep_force_sign : bool
+        Only tyre curves whose force brakes at every slip up to a locked wheel
+        (:func:`~dcee_abs.estimation.prior.force_keeps_sign`; every ``E <= 1``
+        passes): prior draws that turn to a forward force are drawn again (up to
+        :data:`SIGN_REDRAWS` times) and moves may not go there.  Such a curve
+        explains a wheel that falls fast past a sharp peak, but then predicts it
+        falling on with no brake torque at all while the measured wheel spins up
+        (0.9.17, ``docs/robustness.md``).  False (default): the paper's filter,
+        whose prior reaches ``E = 2``.
     """
 
     name = "rpf"
@@ -238,7 +251,8 @@ class RegularizedParticleFilter:
                  gate: float | None = 6.0, gate_run: int = 3,
                  ring: RingHistory | None = None,
                  widen_resets: int | None = 4, widen_window: float = 1.0,
-                 settled_regulariser=None, settle_time: float = 0.5) -> None:
+                 settled_regulariser=None, settle_time: float = 0.5,
+                 keep_force_sign: bool = False) -> None:
         check_particle_count(n)
         if not (settle_time >= 0 and math.isfinite(settle_time)):
             raise ValueError(f"settle_time {settle_time!r} s must be >= 0 and finite")
@@ -265,6 +279,7 @@ class RegularizedParticleFilter:
         if support not in ("prior", "physical"):
             raise ValueError(f"support {support!r} must be 'prior' or 'physical'")
         self.support = support
+        self.keep_force_sign = bool(keep_force_sign)
         if isinstance(trigger, str):
             if trigger not in TRIGGERS:
                 raise ValueError(f"unknown retrogressive trigger {trigger!r}: choose from "
@@ -343,6 +358,7 @@ class RegularizedParticleFilter:
         y0 = np.asarray(y0, dtype=float)
         centre = _free_rolling_centre(y0, self._R)
         self.particles = ParticleSet.uniform(self.prior.sample(centre, self.n, rng))
+        self._redraw_reversing(self.particles.values[:, 3:], self.prior)
         self._obs = None
         if self.ring is not None:
             self.ring.reset(self.particles.values)
@@ -410,6 +426,7 @@ class RegularizedParticleFilter:
             self._count_reset()
         if reset:
             ps.values[:, 3:] = self._active_prior.sample_params(self.n, self._rng)
+            self._redraw_reversing(ps.values[:, 3:], self._active_prior)
             ps.log_weights[:] = 0.0
             self._w = np.full(self.n, 1.0 / self.n)
             self._resets += 1
@@ -578,10 +595,22 @@ class RegularizedParticleFilter:
         self._obs = None
         return float(accepted.mean())
 
+    def _redraw_reversing(self, params: np.ndarray, prior) -> None:
+        """With ``keep_force_sign``, draw the rows of ``params`` (a view of the particles'
+        ``[B, C, D, E]``) whose force turns forward again from ``prior``, in place."""
+        if not self.keep_force_sign:
+            return
+        for _ in range(SIGN_REDRAWS):
+            bad = ~force_keeps_sign(params)
+            if not bad.any():
+                return
+            params[bad] = prior.sample_params(int(bad.sum()), self._rng)
+
     def _allowed(self, values: np.ndarray) -> np.ndarray:
+        inside = physical(values, self.keep_force_sign)
         if self.support == "prior":
-            return self._active_prior.contains(values) & physical(values)
-        return physical(values)
+            return self._active_prior.contains(values) & inside
+        return inside
 
     def posterior(self) -> Posterior:
         """The current belief (mean, spread, extremes, N_eff, particles), as of the last step."""

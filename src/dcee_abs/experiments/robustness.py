@@ -84,6 +84,8 @@ VARIANTS = {"dcee-paper": ("dcee", dict(_OFF)),
             "dcee+wide+guard": ("dcee", {"wide_prior": True, "guard": True}),
             "dcee@world": ("dcee", {**_OFF, "prior": WORLD_PRIOR}),
             "dcee+held": ("dcee", {"held_peak": HELD_PEAK_TIME}),
+            # (0.9.17: the filter keeps only curves that brake up to a locked wheel)
+            "dcee+sign": ("dcee", {"keep_force_sign": True}),
             # (0.9.13: the D jitter floors halved, absolute 0.01 -> 0.005, relative
             # 1.5 % -> 0.75 %; docs/robustness.md)
             "dcee+dfloor0.5": ("dcee", {"roughening": _scaled(DEFAULT_ROUGHENING, 5, 0.5),
