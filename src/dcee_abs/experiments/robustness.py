@@ -86,6 +86,9 @@ VARIANTS = {"dcee-paper": ("dcee", dict(_OFF)),
             "dcee+held": ("dcee", {"held_peak": HELD_PEAK_TIME}),
             # (0.9.17: the filter keeps only curves that brake up to a locked wheel)
             "dcee+sign": ("dcee", {"keep_force_sign": True}),
+            # (0.9.17: the wide prior's E to 1, SPEC 11's world, instead of the paper's 2)
+            "dcee+wide-e1": ("dcee", {"wide_prior": UniformPrior(
+                B=WORLD_PRIOR.B, C=WORLD_PRIOR.C, D=WORLD_PRIOR.D, E=(WORLD_PRIOR.E[0], 1.0))}),
             # (0.9.13: the D jitter floors halved, absolute 0.01 -> 0.005, relative
             # 1.5 % -> 0.75 %; docs/robustness.md)
             "dcee+dfloor0.5": ("dcee", {"roughening": _scaled(DEFAULT_ROUGHENING, 5, 0.5),
