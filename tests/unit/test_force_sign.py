@@ -100,3 +100,14 @@ def test_dcee_passes_it_to_its_filter_and_says_so():
     from dcee_abs.control.dcee import DCEEController
     assert "brake to a locked wheel" in DCEEController(keep_force_sign=True).describe()
     assert "locked wheel" not in DCEEController().describe()
+
+
+def test_the_world_box_with_spec_11s_e_brakes_everywhere_and_the_studies_take_it():
+    from dcee_abs.estimation.prior import WORLD_PRIOR_E1
+    from dcee_abs.experiments import reliability, robustness
+    x = WORLD_PRIOR_E1.sample(Y0, 20_000, np.random.default_rng(4))
+    assert x[:, 6].max() <= 1.0 and force_keeps_sign(x[:, 3:]).all()
+    assert (WORLD_PRIOR_E1.B, WORLD_PRIOR_E1.C, WORLD_PRIOR_E1.D) == (
+        WORLD_PRIOR.B, WORLD_PRIOR.C, WORLD_PRIOR.D)
+    for study in (reliability, robustness):
+        assert study.VARIANTS["dcee+wide-e1"][1]["wide_prior"] is WORLD_PRIOR_E1

@@ -143,7 +143,9 @@ class DCEEController:
         The filter keeps only tyre curves whose force brakes at every slip up to
         a locked wheel (``RegularizedParticleFilter(keep_force_sign=...)``; every
         ``E <= 1`` does, the paper's prior reaches ``E = 2``).  Off by default
-        (the paper's filter) until measured (``docs/robustness.md``, 0.9.17).
+        (the paper's filter): measured at 0.9.17 it helped on the sharpest world
+        curves, not on the world in sum, and cost 0.2 % on the paper's roads
+        (``docs/robustness.md``).
     gap_reset : (float, float) or None
         ``(g, T)``: when the chosen action's predicted force stays below its
         predicted peak by more than the fraction ``g`` for ``T`` seconds, the

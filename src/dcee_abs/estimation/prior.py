@@ -71,6 +71,10 @@ class UniformPrior:
 #: itself lost (:class:`~dcee_abs.estimation.RegularizedParticleFilter`'s
 #: ``wide_prior``).
 WORLD_PRIOR = UniformPrior(B=(4.0, 30.0), C=(1.0, 2.0), D=(0.05, 1.6), E=(-15.0, 2.0))
+#: The same box with SPEC 11's upper end of E (1, the Magic Formula's physical set):
+#: the wide prior of the studies' label ``dcee+wide-e1`` (0.9.17, opt-in;
+#: ``docs/robustness.md``).
+WORLD_PRIOR_E1 = UniformPrior(B=WORLD_PRIOR.B, C=WORLD_PRIOR.C, D=WORLD_PRIOR.D, E=(-15.0, 1.0))
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import jaguar_xj, simulate
+from ..estimation.prior import WORLD_PRIOR_E1
 from ..metrics import brake_bound
 from ..road import parse_road
 from ..faults import FaultySensors, parse_fault
@@ -49,7 +50,9 @@ CLEAN_CASES = ((None, "ideal"), (None, "hydraulic"), (TOOTHED, "ideal"), (TOOTHE
 #: Controllers of the study by label: a registered name and its settings.
 VARIANTS = {"dcee-untold": ("dcee", {"model_actuator": False}),
             "dcee-fh": ("dcee", {"fault_handling": False}),
-            "dcee-windows": ("dcee", {"ring_windows": True})}
+            "dcee-windows": ("dcee", {"ring_windows": True}),
+            # (0.9.17: the wide prior's E to 1, SPEC 11's world; robustness.py has it too)
+            "dcee+wide-e1": ("dcee", {"wide_prior": WORLD_PRIOR_E1})}
 #: Fault-free cases of the variants that differ from DCEE in some cases only (with
 #: the fault-free ideal runs they are set beside); no fault runs for them.
 ONLY_CASES = {"dcee-untold": ((None, "ideal"), (None, "hydraulic"), (TOOTHED, "hydraulic")),

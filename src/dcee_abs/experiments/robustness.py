@@ -37,7 +37,8 @@ import numpy as np
 from .. import InputError, simulate
 from ..metrics import FMVSS_LOCK_TIME
 from ..road import ICE, WORLD, parse_road
-from ..estimation.prior import MIXED_PRIOR, WORLD_PRIOR, MixturePrior, UniformPrior
+from ..estimation.prior import (MIXED_PRIOR, WORLD_PRIOR, WORLD_PRIOR_E1, MixturePrior,
+                                UniformPrior)
 from ..control.dcee import (DEFAULT_RELATIVE_ROUGHENING, DEFAULT_ROUGHENING,
                            DEFAULT_SETTLE_TIME, DEFAULT_SETTLED_RELATIVE_ROUGHENING,
                            DEFAULT_SETTLED_ROUGHENING, HELD_PEAK_TIME, PAPER_SETTINGS as _OFF)
@@ -87,8 +88,7 @@ VARIANTS = {"dcee-paper": ("dcee", dict(_OFF)),
             # (0.9.17: the filter keeps only curves that brake up to a locked wheel)
             "dcee+sign": ("dcee", {"keep_force_sign": True}),
             # (0.9.17: the wide prior's E to 1, SPEC 11's world, instead of the paper's 2)
-            "dcee+wide-e1": ("dcee", {"wide_prior": UniformPrior(
-                B=WORLD_PRIOR.B, C=WORLD_PRIOR.C, D=WORLD_PRIOR.D, E=(WORLD_PRIOR.E[0], 1.0))}),
+            "dcee+wide-e1": ("dcee", {"wide_prior": WORLD_PRIOR_E1}),
             # (0.9.13: the D jitter floors halved, absolute 0.01 -> 0.005, relative
             # 1.5 % -> 0.75 %; docs/robustness.md)
             "dcee+dfloor0.5": ("dcee", {"roughening": _scaled(DEFAULT_ROUGHENING, 5, 0.5),
