@@ -111,3 +111,20 @@ def test_the_world_box_with_spec_11s_e_brakes_everywhere_and_the_studies_take_it
         WORLD_PRIOR.B, WORLD_PRIOR.C, WORLD_PRIOR.D)
     for study in (reliability, robustness):
         assert study.VARIANTS["dcee+wide-e1"][1]["wide_prior"] is WORLD_PRIOR_E1
+
+
+def test_dcee_takes_the_world_box_with_e_up_to_one_when_lost_by_default():
+    from dcee_abs.control import ControlContext
+    from dcee_abs.control.dcee import PAPER_SETTINGS, DCEEController
+    from dcee_abs.estimation.prior import WORLD_PRIOR_E1
+    from dcee_abs.vehicle import jaguar_xj
+    veh = jaguar_xj()
+
+    def wide(**kw):
+        c = DCEEController(particles=200, **kw)
+        c.reset(ControlContext(veh, 1e-3, veh.brake_torque_max, np.random.default_rng(0)))
+        return c.filter.wide_prior
+    assert wide() is WORLD_PRIOR_E1
+    assert wide(wide_prior=True) is WORLD_PRIOR          # (the box of 0.9.0-0.9.17)
+    assert wide(**PAPER_SETTINGS) is None
+    assert "world box with E <= 1" in DCEEController().describe()

@@ -37,8 +37,8 @@ from ..estimation import (DoubleCornerModel, GaussianKernelRegulariser, Regulari
 from ..errors import InputError
 from ..estimation.model import check_substep_settings
 from ..estimation.particles import COL
-from ..estimation.prior import (LOW_FRICTION_PRIOR, PRIORS, WORLD_PRIOR, MixturePrior,
-                                named_prior)
+from ..estimation.prior import (LOW_FRICTION_PRIOR, PRIORS, WORLD_PRIOR, WORLD_PRIOR_E1,
+                                MixturePrior, named_prior)
 from ..estimation.rpf import check_particle_count
 from ..estimation.ring import RingHistory
 from ..paper import DCEE_M, DCEE_SIGMA_F
@@ -182,7 +182,11 @@ class DCEEController:
         :class:`~dcee_abs.estimation.RegularizedParticleFilter`; True:
         :data:`~dcee_abs.estimation.prior.WORLD_PRIOR`).  False: the filter
         only watches (the paper's controller, :data:`PAPER_SETTINGS`).  None
-        (the default since 0.9.0): ``WORLD_PRIOR`` with the front brakes only,
+        (the default since 0.9.0): with the front brakes only
+        :data:`~dcee_abs.estimation.prior.WORLD_PRIOR_E1`, the world box with
+        SPEC 11's ``E <= 1`` (since 0.9.18; before, ``WORLD_PRIOR``, whose ``E``
+        reaches the paper's 2 and whose curves turning to a forward force the
+        filter took on sharp curves: ``docs/robustness.md``, 0.9.17-0.9.18),
         off with all four, where the filter declared itself lost on dry in
         every seed and the widened filter cost up to 1.80 of the four-wheel
         bound (by hand, 0.9.0; ``docs/four_wheel.md``).  With the guard, a
@@ -448,7 +452,7 @@ class DCEEController:
                    f", the peak held with the slip spread ({self.held_peak:g} s)")
                 + (", only curves that brake to a locked wheel" if self.keep_force_sign else "")
                 + ("" if self.prior is None else f", prior {self.prior}")
-                + (", when lost the world box (front brakes only)" if self._wide_default else
+                + (", when lost the world box with E <= 1 (front brakes only)" if self._wide_default else
                    ", no wide prior" if self.wide_prior is None else
                    f", when lost {self.wide_prior}")
                 + ("" if self.low_friction_prior is None else
@@ -487,7 +491,7 @@ class DCEEController:
             model=DoubleCornerModel(context.vehicle, dt=context.dt, step_ratio=self.step_ratio,
                                     step_ratio_below=self.step_ratio_below),
             trigger=self.trigger if self.retrogressive else None, prior=self.prior,
-            wide_prior=(WORLD_PRIOR if context.brakes != "all" else None)
+            wide_prior=(WORLD_PRIOR_E1 if context.brakes != "all" else None)
             if self._wide_default else self.wide_prior, gate=self.gate,
             low_friction_prior=None if self._low_default and context.brakes == "all"
             else self.low_friction_prior,

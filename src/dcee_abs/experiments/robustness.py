@@ -78,7 +78,8 @@ def _scaled(values, i, factor):
 
 #: Controllers of the study by label: a registered name and its settings.  Each
 #: variant names its guard and wide prior, so that a label means what it meant before
-#: 0.9.0 made both DCEE's defaults (``dcee`` is now ``dcee+wide+guard``).
+#: 0.9.0 made both DCEE's defaults (``dcee`` was ``dcee+wide+guard`` until 0.9.17; since
+#: 0.9.18 it is ``dcee+wide-e1``, and ``dcee+wide+guard`` keeps the wide prior of E to 2).
 VARIANTS = {"dcee-paper": ("dcee", dict(_OFF)),
             "dcee+guard": ("dcee", {**_OFF, "guard": True}),
             "dcee+wide": ("dcee", {**_OFF, "wide_prior": True}),
