@@ -452,7 +452,8 @@ class DCEEController:
                    f", the peak held with the slip spread ({self.held_peak:g} s)")
                 + (", only curves that brake to a locked wheel" if self.keep_force_sign else "")
                 + ("" if self.prior is None else f", prior {self.prior}")
-                + (", when lost the world box with E <= 1 (front brakes only)" if self._wide_default else
+                + (", when lost the world box with E <= 1 (front brakes only)"
+                   if self._wide_default else
                    ", no wide prior" if self.wide_prior is None else
                    f", when lost {self.wide_prior}")
                 + ("" if self.low_friction_prior is None else

@@ -576,15 +576,28 @@ def inside_box(values, lo, hi, out):
 
 
 @njit(**KERNEL)
+def keeps_force_sign(B, E):
+    """Whether the Magic Formula with ``B, E`` brakes at every slip up to a locked wheel:
+    ``(1 - E) B + E atan(B) > 0`` (``prior.force_keeps_sign`` has the derivation)."""
+    return (1.0 - E) * B + E * math.atan(B) > 0.0
+
+
+@njit(**KERNEL)
+def force_sign_kept(params, out):
+    """:func:`keeps_force_sign` of each row ``[B, C, D, E]`` of ``params``."""
+    for i in range(params.shape[0]):
+        out[i] = keeps_force_sign(params[i, 0], params[i, 3])
+
+
+@njit(**KERNEL)
 def physical(values, keep_sign, out):
     """Whether each particle's parameters are physical: ``B > 0, 0 < C <= 2, D > 0``;
-    with ``keep_sign`` also a force that brakes at every slip up to a locked wheel,
-    ``(1 - E) B + E atan(B) > 0`` (``prior.force_keeps_sign``)."""
+    with ``keep_sign`` also :func:`keeps_force_sign`."""
     for i in range(values.shape[0]):
         B, C, D, E = values[i, I_B], values[i, I_C], values[i, I_D], values[i, I_E]
         ok = (B > 0.0) & (C > 0.0) & (C <= 2.0) & (D > 0.0)
         if keep_sign and ok:
-            ok = (1.0 - E) * B + E * math.atan(B) > 0.0
+            ok = keeps_force_sign(B, E)
         out[i] = ok
 
 

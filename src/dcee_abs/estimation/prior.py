@@ -241,5 +241,7 @@ def force_keeps_sign(params: np.ndarray) -> np.ndarray:
     where a curve with ``B = 10`` turns to a forward force at a slip of 0.23.
     """
     params = np.asarray(params, dtype=float)
-    B, E = params[..., 0], params[..., 3]
-    return (1.0 - E) * B + E * np.arctan(B) > 0.0
+    rows = np.ascontiguousarray(params.reshape(-1, 4))
+    out = np.empty(len(rows), dtype=np.bool_)
+    kernels.force_sign_kept(rows, out)              # (the one formula, in the kernels)
+    return out.reshape(params.shape[:-1])
