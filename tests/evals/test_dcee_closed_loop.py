@@ -82,6 +82,24 @@ def test_dcee_with_toothed_rings_brakes_dry_within_twelve_percent():
     assert m.distance_ratio <= 1.12
 
 
+@pytest.mark.slow
+def test_with_rings_and_the_hydraulic_brake_the_ceiling_shortens_the_dry_stop():
+    """The low-speed ceiling (0.9.19, on by default with a lagging brake or toothed
+    rings): on dry with both, seeds 0-2, 1.095 / 1.086 / 1.138 of the bound without
+    it, 1.085 / 1.062 / 1.099 with it (by hand, 0.9.19): below 6 m/s the wheel
+    cycled to lock every 0.15-0.2 s without it."""
+    from dcee_abs.sensors import ToothedWheelSensors
+    ratios = {}
+    for ceiling in (None, False):
+        for seed in range(3):
+            m = simulate(make_controller("dcee", low_speed_ceiling=ceiling), "dry", 20.0,
+                         seed=seed, sensors=ToothedWheelSensors(), actuator="hydraulic").metrics
+            assert m.stopped and m.wheel_lock_longest_s <= 0.1, (ceiling, seed)
+            ratios[ceiling, seed] = m.distance_ratio
+    assert (np.mean([ratios[None, s] for s in range(3)])
+            < np.mean([ratios[False, s] for s in range(3)]))
+
+
 def test_the_ring_extrapolation_changes_nothing_with_the_paper_s_sensors():
     a = simulate(make_controller("dcee", particles=300), "wet", 10.0, seed=3, t_max=0.5)
     b = simulate(make_controller("dcee", particles=300, ring_extrapolation=False), "wet",

@@ -81,7 +81,7 @@ HELD_PEAK_TIME = 0.05
 #: controller held wheels locked for seconds).
 PAPER_SETTINGS = {"guard": False, "wide_prior": False, "horizon_fraction": 0.0,
                   "brake_horizon": False, "low_friction_prior": False, "held_peak": None,
-                  "settle_time": None}
+                  "settle_time": None, "low_speed_ceiling": False}
 #: Speed above which the told brake's lag extends the prediction horizon [m/s] (15 km/h;
 #: below it the wheel's time constant is so short that predicting 12 ms took most of
 #: the 1 ms budget, and the stop has less than a metre to go on dry).
@@ -90,6 +90,22 @@ BRAKE_HORIZON_SPEED = 15.0 / 3.6
 LOST_FALLBACK_TIME = 0.2
 #: Measured rear slip past which the four-wheel rear torque is released [-].
 REAR_RELEASE_SLIP = 0.2
+#: The low-speed ceiling (``low_speed_ceiling``): (share of the torque that holds the
+#: believed peak [-], speed under which it applies [m/s]) (see docs/reliability.md, 0.9.19).
+DEFAULT_LOW_SPEED_CEILING = (0.98, 6.5)
+
+
+def _ceiling(value) -> tuple[float, float]:
+    """``low_speed_ceiling`` checked: ``(share in (0, 1], speed > 0 m/s)``."""
+    try:
+        share, speed = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"low_speed_ceiling {value!r} must be (share, speed), True, False "
+                         "or None") from None
+    if not (0 < share <= 1 and speed > 0 and math.isfinite(speed)):
+        raise ValueError(f"low_speed_ceiling {value!r}: the share must be in (0, 1] and the "
+                         "speed > 0 m/s and finite")
+    return share, speed
 
 
 def _regulariser(floor, relative_floor) -> GaussianKernelRegulariser:
@@ -308,6 +324,23 @@ class DCEEController:
         default because on 60 world surfaces it cut the worst run and the median
         but not the 95th percentile, and on the paper's roads it cost up to 1 % on
         snow (``docs/robustness.md``, 0.9.12).
+    low_speed_ceiling : (float, float), bool or None
+        ``(share, speed)``: below ``speed`` [m/s] (the filter's U) DCEE's command is
+        at most ``share`` [-] of the torque that holds the wheel at the believed
+        peak, :meth:`peak_torque` (eq. 6 at a steady slip).  Below it the wheel
+        sits on the rising side of its curve, a stable slip; above it, past the
+        peak, the wheel runs to lock faster the slower the car (its slip moves as
+        ``1 / U``), faster than a loop that sees the wheel late can follow.  None
+        (the default since 0.9.19): :data:`DEFAULT_LOW_SPEED_CEILING` where the
+        loop sees the wheel late, with a lagging brake DCEE is told of
+        (``model_actuator``) or toothed wheel-speed rings, and none with the
+        paper's ideal brake and sensors; True: that one always; False: none
+        (:data:`PAPER_SETTINGS`).  Front brakes only (not measured with four).
+        Measured in ``docs/reliability.md`` (0.9.19): with toothed rings and the
+        hydraulic brake on dry the wheel cycled to lock every 0.15-0.2 s below
+        6 m/s, its tyre carrying 0.65-0.75 of the peak force; with the ceiling
+        0.97 in one seed, while in another the belief's D was 2 % high, the
+        ceiling at the true peak, and the wheel still cycled below 4 m/s.
     rear_friction_share : float
         With all four brakes (``ControlContext.brakes == "all"``): the rear
         axle's torque is this share of the front's, times the ratio of the axle
@@ -349,7 +382,8 @@ class DCEEController:
                  settled_roughening=DEFAULT_SETTLED_ROUGHENING,
                  settled_relative_roughening=DEFAULT_SETTLED_RELATIVE_ROUGHENING,
                  settle_time: float | None = DEFAULT_SETTLE_TIME,
-                 keep_force_sign: bool = False) -> None:
+                 keep_force_sign: bool = False,
+                 low_speed_ceiling: tuple[float, float] | bool | None = None) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
             raise ValueError(f"actions {actions!r} must be two or more finite increments")
@@ -426,6 +460,13 @@ class DCEEController:
             raise ValueError(f"held_peak {held_peak!r} must be a time constant > 0 s or None")
         self.held_peak = None if held_peak is None else float(held_peak)
         self.keep_force_sign = bool(keep_force_sign)
+        self._ceiling_default = low_speed_ceiling is None    # on where the wheel is seen late
+        if low_speed_ceiling is True or low_speed_ceiling is None:
+            low_speed_ceiling = DEFAULT_LOW_SPEED_CEILING
+        if low_speed_ceiling is not False:
+            share, speed = _ceiling(low_speed_ceiling)
+            low_speed_ceiling = (share, speed)
+        self.low_speed_ceiling = low_speed_ceiling or None
         self._largest_step = float(np.max(np.abs(actions)))
         self.filter: RegularizedParticleFilter | None = None
         self._resampler = StratifiedResampler()
@@ -451,6 +492,11 @@ class DCEEController:
                 + ("" if self.held_peak is None else
                    f", the peak held with the slip spread ({self.held_peak:g} s)")
                 + (", only curves that brake to a locked wheel" if self.keep_force_sign else "")
+                + ("" if self.low_speed_ceiling is None else
+                   f", below {self.low_speed_ceiling[1]:g} m/s at most "
+                   f"{self.low_speed_ceiling[0]:g} of the believed peak's torque"
+                   + (" (a late wheel: a told lagging brake or toothed rings)"
+                      if self._ceiling_default else ""))
                 + ("" if self.prior is None else f", prior {self.prior}")
                 + (", when lost the world box with E <= 1 (front brakes only)"
                    if self._wide_default else
@@ -516,10 +562,16 @@ class DCEEController:
             dead = getattr(self._brake, "dead", 0.0)
             self._arrival = int(np.ceil(dead / context.dt - 1e-9)) + 1   # periods to arrive
             # (the periods a command takes to show in the wheel: dead time and one lag)
-            lag = dead + getattr(self._brake, "tau", 0.0) if self.brake_horizon else 0.0
-            self._brake_periods = int(np.ceil(lag / context.dt - 1e-9))
+            lag = dead + getattr(self._brake, "tau", 0.0)
+            self._brake_periods = (int(np.ceil(lag / context.dt - 1e-9)) if self.brake_horizon
+                                   else 0)
         else:
             self._brake_periods = 0
+            lag = 0.0
+        # (the wheel is seen late: a lagging brake DCEE is told of, or toothed rings)
+        late = lag > 0.0 or ring_teeth(context.wheel_sensor) is not None
+        self._ceiling = (None if context.brakes == "all" or (self._ceiling_default and not late)
+                         else self.low_speed_ceiling)
         self._applied = 0.0                  # the torque the wheel got, as far as it knows
         self._u = 0.0
         self._four = context.brakes == "all"
@@ -584,6 +636,8 @@ class DCEEController:
         a = int(np.argmin(J))
         self._P = float(P[a])
         self._u = float(u[a])
+        if self._ceiling is not None and post.mean[COL["U"]] < self._ceiling[1]:
+            self._u = min(self._u, self._ceiling[0] * self.peak_torque(float(F_star_bar[a])))
         if self.guard is not None:
             lessons = self.guard.diagnostics.get("guard_lessons", 0.0)
             gripped = self.guard.diagnostics.get("guard_gripped", 0.0)
@@ -632,6 +686,18 @@ class DCEEController:
                 or measured < -REAR_RELEASE_SLIP):
             u = 0.5 * self._u_rear
         return min(max(u, 0.0), self._ctx.u_max) if math.isfinite(u) else self._u_rear
+
+    def peak_torque(self, F_star: float) -> float:
+        """The brake torque per front wheel that holds the wheel at a steady slip while
+        its tyre carries ``F_star`` [N] on the front-only car [N m].
+
+        Eq. (6) with the wheel turning down with the car: ``I_w domega/dt = -u + R F``
+        and ``domega/dt = -a / R`` (the slip's own change neglected), so
+        ``u = R F + I_w a / R``, with the deceleration ``a = 2 F / m`` of the two front
+        tyres alone (the rear rolls free).
+        """
+        v = self._ctx.vehicle
+        return max(v.R * F_star + v.I_w * (2.0 * F_star / v.m) / v.R, 0.0)
 
     def _arriving(self, commands: np.ndarray) -> np.ndarray:
         """The torque each command gives the wheel in the first period it reaches it

@@ -52,7 +52,11 @@ VARIANTS = {"dcee-untold": ("dcee", {"model_actuator": False}),
             "dcee-fh": ("dcee", {"fault_handling": False}),
             "dcee-windows": ("dcee", {"ring_windows": True}),
             # (0.9.17: the wide prior's E to 1, SPEC 11's world; robustness.py has it too)
-            "dcee+wide-e1": ("dcee", {"wide_prior": WORLD_PRIOR_E1})}
+            "dcee+wide-e1": ("dcee", {"wide_prior": WORLD_PRIOR_E1}),
+            # (0.9.19: the low-speed ceiling always, and never; by default it is on only
+            # with a lagging told brake or toothed rings)
+            "dcee+ceiling": ("dcee", {"low_speed_ceiling": True}),
+            "dcee-ceiling": ("dcee", {"low_speed_ceiling": False})}
 #: Fault-free cases of the variants that differ from DCEE in some cases only (with
 #: the fault-free ideal runs they are set beside); no fault runs for them.
 ONLY_CASES = {"dcee-untold": ((None, "ideal"), (None, "hydraulic"), (TOOTHED, "hydraulic")),
