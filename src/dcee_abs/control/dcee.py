@@ -688,13 +688,23 @@ class DCEEController:
         return min(max(u, 0.0), self._ctx.u_max) if math.isfinite(u) else self._u_rear
 
     def peak_torque(self, F_star: float) -> float:
-        """The brake torque per front wheel that holds the wheel at a steady slip while
-        its tyre carries ``F_star`` [N] on the front-only car [N m].
+        """The brake torque that holds a front wheel at a steady slip while its tyre
+        carries ``F_star`` (the front-only car; used by ``low_speed_ceiling``).
 
         Eq. (6) with the wheel turning down with the car: ``I_w domega/dt = -u + R F``
         and ``domega/dt = -a / R`` (the slip's own change neglected), so
         ``u = R F + I_w a / R``, with the deceleration ``a = 2 F / m`` of the two front
         tyres alone (the rear rolls free).
+
+        Parameters
+        ----------
+        F_star : float
+            Braking force of one front tyre [N] (DCEE's believed peak ``F*_bar``).
+
+        Returns
+        -------
+        float
+            Brake torque per front wheel [N m], 0 for a force that does not brake.
         """
         v = self._ctx.vehicle
         return max(v.R * F_star + v.I_w * (2.0 * F_star / v.m) / v.R, 0.0)
