@@ -49,6 +49,7 @@ from . import _kernels as kernels
 from .fault_handling import NO_FAULT_RECORD, FaultHandler, fault_handler, ring_teeth
 from .safety import LockGuard
 from .signals import LowPassFilter
+from .slip_law import slip_tracking_torque
 from .base import ControlContext, Measurement
 
 #: Torque increments per control period [N m], the default action set (see docs/dcee.md).
@@ -694,7 +695,9 @@ class DCEEController:
         Eq. (6) with the wheel turning down with the car: ``I_w domega/dt = -u + R F``
         and ``domega/dt = -a / R`` (the slip's own change neglected), so
         ``u = R F + I_w a / R``, with the deceleration ``a = 2 F / m`` of the two front
-        tyres alone (the rear rolls free).
+        tyres alone (the rear rolls free): the shared slip law
+        (:func:`~dcee_abs.control.slip_law.slip_tracking_torque`) at a slip that does
+        not change, its transport factor ``1 + kappa`` taken at 1.
 
         Parameters
         ----------
@@ -707,7 +710,7 @@ class DCEEController:
             Brake torque per front wheel [N m], 0 for a force that does not brake.
         """
         v = self._ctx.vehicle
-        return max(v.R * F_star + v.I_w * (2.0 * F_star / v.m) / v.R, 0.0)
+        return max(slip_tracking_torque(0.0, 0.0, U_FLOOR, -2.0 * F_star / v.m, -F_star, v), 0.0)
 
     def _arriving(self, commands: np.ndarray) -> np.ndarray:
         """The torque each command gives the wheel in the first period it reaches it
