@@ -96,7 +96,7 @@ REAR_RELEASE_SLIP = 0.2
 DEFAULT_LOW_SPEED_CEILING = (0.98, 6.5)
 
 
-def _ceiling(value) -> tuple[float, float]:
+def _checked_ceiling(value) -> tuple[float, float]:
     """``low_speed_ceiling`` checked: ``(share in (0, 1], speed > 0 m/s)``."""
     try:
         share, speed = (float(v) for v in value)
@@ -465,7 +465,7 @@ class DCEEController:
         if low_speed_ceiling is True or low_speed_ceiling is None:
             low_speed_ceiling = DEFAULT_LOW_SPEED_CEILING
         if low_speed_ceiling is not False:
-            share, speed = _ceiling(low_speed_ceiling)
+            share, speed = _checked_ceiling(low_speed_ceiling)
             low_speed_ceiling = (share, speed)
         self.low_speed_ceiling = low_speed_ceiling or None
         self._largest_step = float(np.max(np.abs(actions)))
