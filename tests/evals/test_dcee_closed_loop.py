@@ -100,6 +100,25 @@ def test_with_rings_and_the_hydraulic_brake_the_ceiling_shortens_the_dry_stop():
             < np.mean([ratios[False, s] for s in range(3)]))
 
 
+@pytest.mark.slow
+def test_against_the_hydraulic_brake_a_release_that_looks_ahead_shortens_the_change():
+    """The guard's release ends on the slip one brake response ahead (0.9.20; the
+    hydraulic preset's dead time and lag, 12 ms): from dry to wet at 0.5 s, seeds 0-2,
+    1.054 / 1.052 / 1.053 of the brake's bound without the lead, 1.050 / 1.048 / 1.044
+    with it (by hand, 0.9.20): the brake no longer falls to 300-500 N m while the slip
+    comes back after each release."""
+    from dcee_abs.control.safety import LockGuard
+    ratios = {}
+    for lead in (1.0, 0.0):
+        for seed in range(3):
+            m = simulate(make_controller("dcee", guard=LockGuard(release_lead=lead)),
+                         "dry->wet@0.5s", 20.0, seed=seed, actuator="hydraulic").metrics
+            assert m.stopped and m.wheel_lock_longest_s <= 0.1, (lead, seed)
+            ratios[lead, seed] = m.distance_ratio
+    assert (np.mean([ratios[1.0, s] for s in range(3)])
+            < np.mean([ratios[0.0, s] for s in range(3)]))
+
+
 def test_the_ring_extrapolation_changes_nothing_with_the_paper_s_sensors():
     a = simulate(make_controller("dcee", particles=300), "wet", 10.0, seed=3, t_max=0.5)
     b = simulate(make_controller("dcee", particles=300, ring_extrapolation=False), "wet",

@@ -307,8 +307,57 @@ def test_dcee_with_the_guard_never_locks_on_ice():
     assert on.wheel_lock_longest_s <= off.wheel_lock_longest_s
 
 
+def release_and_recover(actuator, lead, rate=10.0):
+    """A guard told of ``actuator``: the wheel settles at slip -0.05, runs to -0.5 (a
+    release), then recovers at ``rate`` [1/s] until the release ends; the measured slip
+    at its end [-], and the torques it gave."""
+    g = LockGuard(release_lead=lead)
+    g.reset(ControlContext(VEH, 1e-3, 3000.0, np.random.default_rng(0), actuator=actuator))
+    slips = [-0.05] * 60 + list(np.linspace(-0.07, -0.5, 22)) + [-0.5] * 5
+    torques, k, u = [], 0, 1500.0
+    for slip in slips:
+        u = g.apply(meas(k, 20.0, slip, u), 2500.0)
+        torques.append(u)
+        k += 1
+    assert g.diagnostics["guard_release"] == 1.0
+    slip = -0.5
+    while g.diagnostics["guard_release"] == 1.0 and slip < 0.0:
+        slip += rate * 1e-3
+        u = g.apply(meas(k, 20.0, slip, u), 2500.0)
+        torques.append(u)
+        k += 1
+    return g._sc.kappa, torques
+
+
+def test_against_a_lagging_brake_a_release_ends_one_brake_response_ahead():
+    """The hydraulic preset's dead time and lag are 12 ms: recovering at 10 /s, the
+    slip is predicted 0.12 ahead of the measured one, so the release ends near a
+    measured -0.17 rather than inside -0.05; with the ideal brake the lead is nothing
+    and every torque is the same as with no lead."""
+    now, _ = release_and_recover("hydraulic", 0.0)
+    ahead, _ = release_and_recover("hydraulic", 1.0)
+    assert -0.05 < now < -0.03
+    assert ahead == pytest.approx(-0.05 - 0.012 * 10.0, abs=0.02)
+    assert release_and_recover("ideal", 0.0)[1] == release_and_recover("ideal", 2.0)[1]
+
+
+def test_the_predicted_slip_is_eq_9_differentiated():
+    """``kappa + lead (R domega/dt + (1 + kappa) a) / U`` by hand, and only while the
+    slip recovers (a slip running away is not predicted further)."""
+    g = LockGuard()
+    g.reset(ControlContext(VEH, 1e-3, 3000.0, np.random.default_rng(0), actuator="hydraulic"))
+    sc = g._sc
+    sc.U, sc.kappa, sc.domega_f, sc.Fx = 15.0, -0.3, 200.0, -5000.0
+    decel = 2.0 * 5000.0 / VEH.m
+    rate = (VEH.R * 200.0 + 0.7 * decel) / 15.0
+    assert g._predicted_slip(sc) == pytest.approx(-0.3 + 0.012 * rate, rel=1e-12)
+    sc.domega_f = -400.0
+    assert g._predicted_slip(sc) == -0.3
+
+
 @pytest.mark.parametrize("kw", [{"slip_release": 0.1, "slip_recover": 0.2},
-                                {"release_factor": 1.5}, {"fallback_slip": 0.1}])
+                                {"release_factor": 1.5}, {"fallback_slip": 0.1},
+                                {"release_lead": -0.5}, {"release_lead": float("nan")}])
 def test_bad_settings(kw):
     with pytest.raises(ValueError):
         LockGuard(**kw)

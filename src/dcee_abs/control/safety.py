@@ -10,7 +10,12 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   when it passes ``-slip_release`` above ``lock_speed`` (15 km/h) the wheel is going to
   lock on whatever surface this is, and the torque is cut by ``release_factor``
   every period until the slip is back within ``slip_recover``.  Between 7 and
-  15 km/h only a wheel past ``slip_locked`` is released.
+  15 km/h only a wheel past ``slip_locked`` is released.  Told of a lagging brake,
+  the guard ends the release on the slip it predicts ``release_lead`` times the
+  brake's dead time and lag ahead (the slip plus its measured rate of recovery
+  times that), for the brake goes on falling for that long after the command
+  rises (0.9.20: before, a brake falling at its rate limit went on to 300-500 N m
+  while the slip came back, and rebuilding took 60-90 ms: ``docs/reliability.md``).
 * **Re-apply in steps.**  After a release the torque has a ceiling that doubles
   every ``reapply_doubling`` while the torque presses against it (within 0.9
   of it), as production ABS builds pressure again in steps rather than at
@@ -169,6 +174,10 @@ class LockGuard:
         noise of a slow wheel is not taken for a lock.
     min_speed : float
         Body speed below which the floor and the fallback step aside too [m/s].
+    release_lead : float
+        Told of a lagging brake, a release ends when the slip predicted this many
+        times the brake's dead time plus lag ahead is within ``slip_recover`` [-]
+        (0: on the slip now; with the ideal brake the lead is nothing).
     model_actuator : bool
         Whether the guard follows the brake it is told of
         (``ControlContext.actuator``; default on, as an ECU knows its brake):
@@ -195,6 +204,7 @@ class LockGuard:
     slip_locked: float = 0.5
     slip_noise_speed: float = 0.8
     min_speed: float = 1.0
+    release_lead: float = 1.0
     model_actuator: bool = True
     diagnostics: dict = field(default_factory=dict, init=False)
 
@@ -211,6 +221,8 @@ class LockGuard:
             raise ValueError("floor_friction >= 0, stall_time > 0 and reapply_doubling > 0 needed")
         if self.reapply_margin is not None and not self.reapply_margin > 0:
             raise ValueError(f"reapply_margin {self.reapply_margin!r} must be > 0 or None")
+        if not (math.isfinite(self.release_lead) and self.release_lead >= 0):
+            raise ValueError(f"release_lead {self.release_lead!r} must be a finite number >= 0")
         if not -1 < self.fallback_slip < 0:
             raise ValueError(f"fallback_slip {self.fallback_slip!r} must be in (-1, 0)")
 
@@ -220,6 +232,9 @@ class LockGuard:
         self._sc = SpeedConditioner(v, context.dt)
         self._brake = parse_actuator(context.actuator if self.model_actuator else "ideal")
         self._brake.reset(context.dt, context.u_max)
+        # how far ahead a release looks [s]: the told brake's dead time and lag
+        self._lead = self.release_lead * (getattr(self._brake, "dead", 0.0)
+                                          + getattr(self._brake, "tau", 0.0))
         self._floor = v.R * self.floor_friction * v.static_axle_loads[0] / 2.0
         self._releasing = False
         self._ceiling = math.inf                   # the re-apply ceiling [N m]
@@ -286,7 +301,7 @@ class LockGuard:
                 rose = (self._mu_max - self._mu_start
                         > max(self.peak_rise * self._mu_start, 0.03))   # (False while inf)
                 over_the_peak = rose and sc.mu < self.recover_fraction * self._mu_max
-                if sc.kappa > -self.slip_recover or over_the_peak:
+                if self._predicted_slip(sc) > -self.slip_recover or over_the_peak:
                     self._releasing = False
                     if t - self._release_t >= self.learn_time:
                         self._slow, self._slow_t = True, t
@@ -335,6 +350,15 @@ class LockGuard:
                             "guard_lessons": float(self._lessons),
                             "guard_gripped": float(self._gripped)}
         return u
+
+    def _predicted_slip(self, sc) -> float:
+        """The front slip [-] ``self._lead`` seconds ahead while it recovers: the slip
+        now plus its rate, ``d kappa/dt = (R domega_f/dt + (1 + kappa) a) / U`` (eq. 9
+        differentiated, ``a`` the car's deceleration), when that is positive."""
+        if self._lead <= 0.0 or sc.U <= 0.0:
+            return sc.kappa
+        rate = (self._ctx.vehicle.R * sc.domega_f + (1.0 + sc.kappa) * sc.decel) / sc.U
+        return sc.kappa + self._lead * max(rate, 0.0)
 
     @property
     def _peak_slip(self) -> float:
