@@ -84,8 +84,8 @@ def test_dcee_with_toothed_rings_brakes_dry_within_twelve_percent():
 
 @pytest.mark.slow
 def test_with_rings_and_the_hydraulic_brake_the_ceiling_shortens_the_dry_stop():
-    """The low-speed ceiling (0.9.19, on by default with a lagging brake or toothed
-    rings): on dry with both, seeds 0-2, 1.095 / 1.086 / 1.138 of the bound without
+    """The low-speed ceiling (0.9.19, on by default; with a lagging brake or toothed
+    rings since 0.9.19, always since 0.9.20): on dry with both, seeds 0-2, 1.095 / 1.086 / 1.138 of the bound without
     it, 1.085 / 1.062 / 1.099 with it (by hand, 0.9.19): below 6 m/s the wheel
     cycled to lock every 0.15-0.2 s without it."""
     from dcee_abs.sensors import ToothedWheelSensors

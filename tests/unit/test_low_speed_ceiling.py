@@ -30,23 +30,25 @@ def test_the_peak_torque_is_the_wheel_equation_at_a_steady_slip():
     assert c.peak_torque(0.0) == 0.0 and c.peak_torque(-5.0) == 0.0
 
 
-def test_the_ceiling_is_on_only_where_the_wheel_is_seen_late():
-    assert _reset(DCEEController(particles=100))._ceiling is None          # the paper's car
-    assert _reset(DCEEController(particles=100),
-                  actuator="hydraulic")._ceiling == DEFAULT_LOW_SPEED_CEILING
-    assert _reset(DCEEController(particles=100),
-                  wheel_sensor="toothed:teeth=48")._ceiling == DEFAULT_LOW_SPEED_CEILING
-    # a brake DCEE is not told of is not one it knows lags
+def test_the_ceiling_is_on_by_default_with_the_front_brakes():
+    """On for the paper's car as for a late wheel (since 0.9.20; from 0.9.19 only with a
+    told lagging brake or toothed rings), off in the paper's settings and with four
+    brakes (not measured)."""
+    for context in ({}, {"actuator": "hydraulic"}, {"wheel_sensor": "toothed:teeth=48"}):
+        assert _reset(DCEEController(particles=100), **context)._ceiling == \
+            DEFAULT_LOW_SPEED_CEILING
     assert _reset(DCEEController(particles=100, model_actuator=False),
-                  actuator="hydraulic")._ceiling is None
+                  actuator="hydraulic")._ceiling == DEFAULT_LOW_SPEED_CEILING
     assert _reset(DCEEController(particles=100, low_speed_ceiling=True))._ceiling == \
         DEFAULT_LOW_SPEED_CEILING
     assert _reset(DCEEController(particles=100, low_speed_ceiling=(0.9, 3.0)))._ceiling == \
         (0.9, 3.0)
+    assert _reset(DCEEController(particles=100, low_speed_ceiling=False))._ceiling is None
     assert _reset(DCEEController(particles=100, **PAPER_SETTINGS),
                   actuator="hydraulic")._ceiling is None
-    assert _reset(DCEEController(particles=100, low_speed_ceiling=True),
-                  brakes="all")._ceiling is None                             # (not measured)
+    for ceiling in (None, True):
+        assert _reset(DCEEController(particles=100, low_speed_ceiling=ceiling),
+                      brakes="all")._ceiling is None
 
 
 @pytest.mark.parametrize("bad", [(0.0, 6.5), (1.2, 6.5), (0.98, 0.0), (0.98, float("inf")),
@@ -58,15 +60,21 @@ def test_a_bad_ceiling_is_refused_naming_the_value(bad):
 
 def test_the_description_says_so():
     assert "believed peak's torque" in DCEEController(low_speed_ceiling=True).describe()
-    assert "late wheel" in DCEEController().describe()
+    assert "believed peak's torque" in DCEEController().describe()
     assert "believed peak" not in DCEEController(low_speed_ceiling=False).describe()
 
 
-def test_with_the_paper_s_brake_and_sensors_the_default_changes_nothing():
+def test_the_default_is_the_ceiling_and_above_its_speed_it_changes_nothing():
+    """The default builds the same controller as ``True``; from 20 m/s over the first
+    0.4 s (the car far above 6.5 m/s) the torques are those without it."""
     a = simulate(make_controller("dcee", particles=300), "wet", 5.0, seed=3, t_max=0.4)
-    b = simulate(make_controller("dcee", particles=300, low_speed_ceiling=False), "wet", 5.0,
+    b = simulate(make_controller("dcee", particles=300, low_speed_ceiling=True), "wet", 5.0,
                  seed=3, t_max=0.4)
     assert np.array_equal(a["torque"], b["torque"])
+    fast = simulate(make_controller("dcee", particles=300), "wet", 20.0, seed=3, t_max=0.4)
+    off = simulate(make_controller("dcee", particles=300, low_speed_ceiling=False), "wet",
+                   20.0, seed=3, t_max=0.4)
+    assert np.array_equal(fast["torque"], off["torque"])
 
 
 def test_below_its_speed_the_command_never_passes_the_ceiling():

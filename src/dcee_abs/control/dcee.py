@@ -332,16 +332,19 @@ class DCEEController:
         sits on the rising side of its curve, a stable slip; above it, past the
         peak, the wheel runs to lock faster the slower the car (its slip moves as
         ``1 / U``), faster than a loop that sees the wheel late can follow.  None
-        (the default since 0.9.19): :data:`DEFAULT_LOW_SPEED_CEILING` where the
-        loop sees the wheel late, with a lagging brake DCEE is told of
-        (``model_actuator``) or toothed wheel-speed rings, and none with the
-        paper's ideal brake and sensors; True: that one always; False: none
-        (:data:`PAPER_SETTINGS`).  Front brakes only (not measured with four).
-        Measured in ``docs/reliability.md`` (0.9.19): with toothed rings and the
-        hydraulic brake on dry the wheel cycled to lock every 0.15-0.2 s below
-        6 m/s, its tyre carrying 0.65-0.75 of the peak force; with the ceiling
-        0.97 in one seed, while in another the belief's D was 2 % high, the
-        ceiling at the true peak, and the wheel still cycled below 4 m/s.
+        or True (the default): :data:`DEFAULT_LOW_SPEED_CEILING`; False: none
+        (:data:`PAPER_SETTINGS`).  Front brakes only (off with four: not
+        measured).  Measured in ``docs/reliability.md`` (0.9.19): with toothed
+        rings and the hydraulic brake on dry the wheel cycled to lock every
+        0.15-0.2 s below 6 m/s, its tyre carrying 0.65-0.75 of the peak force;
+        with the ceiling 0.97 in one seed, while in another the belief's D was
+        2 % high, the ceiling at the true peak, and the wheel still cycled below
+        4 m/s.  From 0.9.19 to 0.9.20 it was on by default only where the loop
+        sees the wheel late (a told lagging brake, toothed rings); with the
+        paper's brake and sensors it shortened the world's stops too (world60
+        over the oracle, paired -0.0070, 104 of 120 runs better, and ice
+        -0.0065) and left the paper's roads as they were over 36 seeds
+        (``docs/robustness.md``, 0.9.20).
     rear_friction_share : float
         With all four brakes (``ControlContext.brakes == "all"``): the rear
         axle's torque is this share of the front's, times the ratio of the axle
@@ -461,7 +464,6 @@ class DCEEController:
             raise ValueError(f"held_peak {held_peak!r} must be a time constant > 0 s or None")
         self.held_peak = None if held_peak is None else float(held_peak)
         self.keep_force_sign = bool(keep_force_sign)
-        self._ceiling_default = low_speed_ceiling is None    # on where the wheel is seen late
         if low_speed_ceiling is True or low_speed_ceiling is None:
             low_speed_ceiling = DEFAULT_LOW_SPEED_CEILING
         if low_speed_ceiling is not False:
@@ -495,9 +497,8 @@ class DCEEController:
                 + (", only curves that brake to a locked wheel" if self.keep_force_sign else "")
                 + ("" if self.low_speed_ceiling is None else
                    f", below {self.low_speed_ceiling[1]:g} m/s at most "
-                   f"{self.low_speed_ceiling[0]:g} of the believed peak's torque"
-                   + (" (a late wheel: a told lagging brake or toothed rings)"
-                      if self._ceiling_default else ""))
+                   f"{self.low_speed_ceiling[0]:g} of the believed peak's torque "
+                   "(front brakes only)")
                 + ("" if self.prior is None else f", prior {self.prior}")
                 + (", when lost the world box with E <= 1 (front brakes only)"
                    if self._wide_default else
@@ -568,11 +569,7 @@ class DCEEController:
                                    else 0)
         else:
             self._brake_periods = 0
-            lag = 0.0
-        # (the wheel is seen late: a lagging brake DCEE is told of, or toothed rings)
-        late = lag > 0.0 or ring_teeth(context.wheel_sensor) is not None
-        self._ceiling = (None if context.brakes == "all" or (self._ceiling_default and not late)
-                         else self.low_speed_ceiling)
+        self._ceiling = None if context.brakes == "all" else self.low_speed_ceiling
         self._applied = 0.0                  # the torque the wheel got, as far as it knows
         self._u = 0.0
         self._four = context.brakes == "all"

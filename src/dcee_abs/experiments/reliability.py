@@ -53,8 +53,8 @@ VARIANTS = {"dcee-untold": ("dcee", {"model_actuator": False}),
             "dcee-windows": ("dcee", {"ring_windows": True}),
             # (0.9.17: the wide prior's E to 1, SPEC 11's world; robustness.py has it too)
             "dcee+wide-e1": ("dcee", {"wide_prior": WORLD_PRIOR_E1}),
-            # (0.9.19: the low-speed ceiling always, and never; by default it is on only
-            # with a lagging told brake or toothed rings)
+            # (0.9.19: the low-speed ceiling always, and never; from 0.9.19 to 0.9.20 on
+            # by default only with a lagging told brake or toothed rings, since on always)
             "dcee+ceiling": ("dcee", {"low_speed_ceiling": True}),
             "dcee-ceiling": ("dcee", {"low_speed_ceiling": False})}
 #: Fault-free cases of the variants that differ from DCEE in some cases only (with

@@ -90,7 +90,8 @@ VARIANTS = {"dcee-paper": ("dcee", dict(_OFF)),
             "dcee+sign": ("dcee", {"keep_force_sign": True}),
             # (0.9.17: the wide prior's E to 1, SPEC 11's world, instead of the paper's 2)
             "dcee+wide-e1": ("dcee", {"wide_prior": WORLD_PRIOR_E1}),
-            # (0.9.19: the low-speed ceiling with the paper's brake and sensors too)
+            # (0.9.19: the low-speed ceiling with the paper's brake and sensors too; the
+            # default since 0.9.20, so the same controller as dcee)
             "dcee+ceiling": ("dcee", {"low_speed_ceiling": True}),
             # (0.9.13: the D jitter floors halved, absolute 0.01 -> 0.005, relative
             # 1.5 % -> 0.75 %; docs/robustness.md)
