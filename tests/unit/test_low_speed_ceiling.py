@@ -43,6 +43,8 @@ def test_the_ceiling_is_on_by_default_with_the_front_brakes():
         DEFAULT_LOW_SPEED_CEILING
     assert _reset(DCEEController(particles=100, low_speed_ceiling=(0.9, 3.0)))._ceiling == \
         (0.9, 3.0)
+    assert _reset(DCEEController(particles=100, low_speed_ceiling=(1.05, float("inf")))
+                  )._ceiling == (1.05, float("inf"))                      # at every speed
     assert _reset(DCEEController(particles=100, low_speed_ceiling=False))._ceiling is None
     assert _reset(DCEEController(particles=100, **PAPER_SETTINGS),
                   actuator="hydraulic")._ceiling is None
@@ -51,7 +53,7 @@ def test_the_ceiling_is_on_by_default_with_the_front_brakes():
                       brakes="all")._ceiling is None
 
 
-@pytest.mark.parametrize("bad", [(0.0, 6.5), (1.2, 6.5), (0.98, 0.0), (0.98, float("inf")),
+@pytest.mark.parametrize("bad", [(0.0, 6.5), (2.5, 6.5), (0.98, 0.0), (0.98, float("nan")),
                                  (0.98,), "high", 0.98])
 def test_a_bad_ceiling_is_refused_naming_the_value(bad):
     with pytest.raises(ValueError, match="low_speed_ceiling"):

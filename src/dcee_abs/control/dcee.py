@@ -97,15 +97,15 @@ DEFAULT_LOW_SPEED_CEILING = (0.98, 6.5)
 
 
 def _checked_ceiling(value) -> tuple[float, float]:
-    """``low_speed_ceiling`` checked: ``(share in (0, 1], speed > 0 m/s)``."""
+    """``low_speed_ceiling`` checked: ``(share in (0, 2], speed in (0, inf] m/s)``."""
     try:
         share, speed = (float(v) for v in value)
     except (TypeError, ValueError):
         raise ValueError(f"low_speed_ceiling {value!r} must be (share, speed), True, False "
                          "or None") from None
-    if not (0 < share <= 1 and speed > 0 and math.isfinite(speed)):
-        raise ValueError(f"low_speed_ceiling {value!r}: the share must be in (0, 1] and the "
-                         "speed > 0 m/s and finite")
+    if not (0 < share <= 2 and speed > 0 and not math.isnan(speed)):
+        raise ValueError(f"low_speed_ceiling {value!r}: the share must be in (0, 2] and the "
+                         "speed > 0 m/s (inf: at every speed)")
     return share, speed
 
 
@@ -326,9 +326,10 @@ class DCEEController:
         but not the 95th percentile, and on the paper's roads it cost up to 1 % on
         snow (``docs/robustness.md``, 0.9.12).
     low_speed_ceiling : (float, float), bool or None
-        ``(share, speed)``: below ``speed`` [m/s] (the filter's U) DCEE's command is
-        at most ``share`` [-] of the torque that holds the wheel at the believed
-        peak, :meth:`peak_torque` (eq. 6 at a steady slip).  Below it the wheel
+        ``(share, speed)``: below ``speed`` [m/s] (the filter's U; ``inf``: at every
+        speed) DCEE's command is at most ``share`` [-] (up to 2) of the torque that
+        holds the wheel at the believed peak, :meth:`peak_torque` (eq. 6 at a
+        steady slip).  Below it the wheel
         sits on the rising side of its curve, a stable slip; above it, past the
         peak, the wheel runs to lock faster the slower the car (its slip moves as
         ``1 / U``), faster than a loop that sees the wheel late can follow.  None
@@ -496,8 +497,9 @@ class DCEEController:
                    f", the peak held with the slip spread ({self.held_peak:g} s)")
                 + (", only curves that brake to a locked wheel" if self.keep_force_sign else "")
                 + ("" if self.low_speed_ceiling is None else
-                   f", below {self.low_speed_ceiling[1]:g} m/s at most "
-                   f"{self.low_speed_ceiling[0]:g} of the believed peak's torque "
+                   (", at every speed" if math.isinf(self.low_speed_ceiling[1]) else
+                    f", below {self.low_speed_ceiling[1]:g} m/s")
+                   + f" at most {self.low_speed_ceiling[0]:g} of the believed peak's torque "
                    "(front brakes only)")
                 + ("" if self.prior is None else f", prior {self.prior}")
                 + (", when lost the world box with E <= 1 (front brakes only)"

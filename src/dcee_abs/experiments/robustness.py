@@ -28,6 +28,7 @@ the journal is removed once the report is written.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from pathlib import Path
@@ -93,6 +94,9 @@ VARIANTS = {"dcee-paper": ("dcee", dict(_OFF)),
             # (0.9.19: the low-speed ceiling with the paper's brake and sensors too; the
             # default since 0.9.20, so the same controller as dcee)
             "dcee+ceiling": ("dcee", {"low_speed_ceiling": True}),
+            # (0.9.20: a ceiling at every speed, 1.05 of the believed peak's torque, in
+            # place of 0.98 below 6.5 m/s; by hand on the sharp curves, docs/robustness.md)
+            "dcee+cap1.05": ("dcee", {"low_speed_ceiling": (1.05, math.inf)}),
             # (0.9.13: the D jitter floors halved, absolute 0.01 -> 0.005, relative
             # 1.5 % -> 0.75 %; docs/robustness.md)
             "dcee+dfloor0.5": ("dcee", {"roughening": _scaled(DEFAULT_ROUGHENING, 5, 0.5),
