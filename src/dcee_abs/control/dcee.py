@@ -329,8 +329,8 @@ class DCEEController:
         ``(share, speed)``: below ``speed`` [m/s] (the filter's U; ``inf``: at every
         speed) DCEE's command is at most ``share`` [-] (up to 2) of the torque that
         holds the wheel at the believed peak, :meth:`peak_torque` (eq. 6 at a
-        steady slip).  Below it the wheel
-        sits on the rising side of its curve, a stable slip; above it, past the
+        steady slip).  Below it (a share under 1) the wheel sits on the rising
+        side of its curve, a stable slip; above it, past the
         peak, the wheel runs to lock faster the slower the car (its slip moves as
         ``1 / U``), faster than a loop that sees the wheel late can follow.  None
         or True (the default): :data:`DEFAULT_LOW_SPEED_CEILING`; False: none

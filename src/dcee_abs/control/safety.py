@@ -14,8 +14,8 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   the guard ends the release on the slip it predicts ``release_lead`` times the
   brake's dead time and lag ahead (the slip plus its measured rate of recovery
   times that), for the brake goes on falling for that long after the command
-  rises (0.9.20: before, a brake falling at its rate limit went on to 300-500 N m
-  while the slip came back, and rebuilding took 60-90 ms: ``docs/reliability.md``).
+  rises (0.9.20: before, a brake falling at its rate limit went on to 90-470 N m
+  while the slip came back, and rebuilding took 70-90 ms: ``docs/reliability.md``).
 * **Re-apply in steps.**  After a release the torque has a ceiling that doubles
   every ``reapply_doubling`` while the torque presses against it (within 0.9
   of it), as production ABS builds pressure again in steps rather than at
