@@ -45,6 +45,25 @@ def test_slip_law_imposes_first_order_slip_dynamics(kappa_ref):
     assert dkappa == pytest.approx(-500.0 * (out.kappa[0] - kappa_ref), rel=2e-3)
 
 
+@pytest.mark.parametrize("torque", [600.0, 1500.0, 2600.0])
+def test_the_slip_rate_is_the_plant_s(torque):
+    """``slip_rate`` (eq. 9 differentiated) against the plant's own d(kappa)/dt by
+    finite differences, the wheel braked, spinning up or running to lock."""
+    from dcee_abs.control.slip_law import slip_rate
+    plant = SevenDofPlant(VEH, UniformRoad(DRY))
+    s = plant.initial_state(20.0)
+    for _ in range(60):
+        s = plant.step(0.0, s, 2400.0, 1e-3)      # slip well past the peak
+    out = plant.evaluate(0.06, s, torque)
+    ds = out.dstate
+    cp, sp = np.cos(s[S.PHI]), np.sin(s[S.PHI])
+    dV = ds[S.U] * cp + ds[S.W] * sp - s[S.Q] * (s[S.U] * sp - s[S.W] * cp)
+    h = 1e-7
+    dkappa = (plant.evaluate(0.06, s + h * ds, torque).kappa[0] - out.kappa[0]) / h
+    rate = slip_rate(out.kappa[0], ds[S.OMEGA_1], out.V[0], dV, VEH.R)
+    assert rate == pytest.approx(dkappa, rel=2e-3, abs=1e-3)
+
+
 def test_full_brake_gives_the_largest_torque():
     from dcee_abs.control import ControlContext, Measurement
     c = make_controller("none")

@@ -113,7 +113,7 @@ from dataclasses import dataclass, field
 from ..vehicle.actuator import parse_actuator
 from .base import ControlContext, Measurement
 from .signals import SpeedConditioner
-from .slip_law import slip_tracking_torque
+from .slip_law import slip_rate, slip_tracking_torque
 
 
 @dataclass
@@ -353,11 +353,12 @@ class LockGuard:
 
     def _predicted_slip(self, sc) -> float:
         """The front slip [-] ``self._lead`` seconds ahead while it recovers: the slip
-        now plus its rate, ``d kappa/dt = (R domega_f/dt + (1 + kappa) a) / U`` (eq. 9
-        differentiated, ``a`` the car's deceleration), when that is positive."""
-        if self._lead <= 0.0 or sc.U <= 0.0:
+        now plus its rate (:func:`~dcee_abs.control.slip_law.slip_rate`, eq. 9
+        differentiated, the car slowing at the conditioner's deceleration), when that
+        is positive."""
+        if self._lead <= 0.0:
             return sc.kappa
-        rate = (self._ctx.vehicle.R * sc.domega_f + (1.0 + sc.kappa) * sc.decel) / sc.U
+        rate = slip_rate(sc.kappa, sc.domega_f, sc.U, -sc.decel, self._ctx.vehicle.R)
         return sc.kappa + self._lead * max(rate, 0.0)
 
     @property

@@ -21,6 +21,28 @@ from ..vehicle.params import VehicleParams
 C_SLIP = 500.0
 
 
+def slip_rate(kappa: float, domega: float, V: float, dV: float, R: float,
+              u_floor: float = U_FLOOR) -> float:
+    """The slip's rate of change ``d kappa/dt`` [1/s] (eq. 9 differentiated, module doc).
+
+    Parameters
+    ----------
+    kappa : float
+        Slip ratio [-] (negative under braking).
+    domega : float
+        The wheel's angular acceleration [rad/s^2].
+    V, dV : float
+        Ground speed at the contact patch [m/s] and its time derivative [m/s^2]
+        (negative when braking).
+    R : float
+        Wheel radius [m].
+    u_floor : float
+        Floor of the slip denominator [m/s].
+    """
+    transport = 1.0 + kappa if V >= u_floor else 1.0
+    return (R * domega - transport * dV) / max(V, u_floor)
+
+
 def slip_tracking_torque(kappa: float, kappa_ref: float, V: float, dV: float, Fx: float,
                          vehicle: VehicleParams, c: float = C_SLIP,
                          u_floor: float = U_FLOOR) -> float:
