@@ -289,14 +289,20 @@ def test_a_controller_that_declares_its_estimate_lost_gets_the_fallback_at_once(
 def test_dcee_brakes_on_the_fallback_while_its_filter_is_lost():
     """Not told of its slow brake, DCEE's filter is lost on dry within a second and
     stays lost (the wheel never does what the model predicts); before 0.9.4 it then
-    asked 0 with bursts every 50-70 ms, and two of three dry seeds did not stop."""
+    asked 0 with bursts every 50-70 ms, and two of three dry seeds did not stop.
+    (Without the collapse ceiling of 0.9.21: with it the filter is lost for a fifth of
+    the stop only, in spells mostly shorter than the 0.2 s the fallback waits, and the
+    premise does not hold; that run must still stop without lock.)"""
     from dcee_abs.control.dcee import DCEEController
-    r = simulate(DCEEController(model_actuator=False), "dry", 20.0, seed=0,
-                 actuator="hydraulic")
+    r = simulate(DCEEController(model_actuator=False, collapse_ceiling=False), "dry", 20.0,
+                 seed=0, actuator="hydraulic")
     lost = r.signals["est_diag_lost"] > 0
     assert lost.mean() > 0.5                                   # (the premise)
     assert r.metrics.stopped
     assert r.signals["ctrl_guard_fallback"][lost].mean() > 0.5
+    m = simulate(DCEEController(model_actuator=False), "dry", 20.0, seed=0,
+                 actuator="hydraulic").metrics
+    assert m.stopped and m.wheel_lock_longest_s <= 0.1
 
 
 def test_dcee_with_the_guard_never_locks_on_ice():

@@ -44,7 +44,8 @@ from ..estimation.ring import RingHistory
 from ..paper import DCEE_M, DCEE_SIGMA_F
 from ..road._kernels import slip
 from ..vehicle.actuator import IdealBrake, parse_actuator
-from ..road.tyre import U_FLOOR, held_peak_share, magic_formula_peak_slip
+from ..road.tyre import (U_FLOOR, friction_behind_peak, held_peak_share,
+                         magic_formula_peak_slip)
 from . import _kernels as kernels
 from .fault_handling import NO_FAULT_RECORD, FaultHandler, fault_handler, ring_teeth
 from .safety import LockGuard
@@ -82,7 +83,7 @@ HELD_PEAK_TIME = 0.05
 #: controller held wheels locked for seconds).
 PAPER_SETTINGS = {"guard": False, "wide_prior": False, "horizon_fraction": 0.0,
                   "brake_horizon": False, "low_friction_prior": False, "held_peak": None,
-                  "settle_time": None, "low_speed_ceiling": False}
+                  "settle_time": None, "low_speed_ceiling": False, "collapse_ceiling": False}
 #: Speed above which the told brake's lag extends the prediction horizon [m/s] (15 km/h;
 #: below it the wheel's time constant is so short that predicting 12 ms took most of
 #: the 1 ms budget, and the stop has less than a metre to go on dry).
@@ -94,19 +95,25 @@ REAR_RELEASE_SLIP = 0.2
 #: The low-speed ceiling (``low_speed_ceiling``): (share of the torque that holds the
 #: believed peak [-], speed under which it applies [m/s]) (see docs/reliability.md, 0.9.19).
 DEFAULT_LOW_SPEED_CEILING = (0.98, 6.5)
+#: The collapse ceiling (``collapse_ceiling``): (share of the torque that holds the
+#: believed peak [-], share of its peak friction the believed curve keeps at twice its
+#: peak slip under which it applies [-]) (see docs/robustness.md, 0.9.21).
+DEFAULT_COLLAPSE_CEILING = (1.05, 0.75)
+#: Multiple of the believed peak slip at which ``collapse_ceiling`` reads the curve [-].
+COLLAPSE_SLIP_FACTOR = 2.0
 
 
-def _checked_ceiling(value) -> tuple[float, float]:
-    """``low_speed_ceiling`` checked: ``(share in (0, 2], speed in (0, inf] m/s)``."""
+def _checked_ceiling(name: str, value, second: str, rule: str, ok) -> tuple[float, float]:
+    """A ceiling ``(share, second)`` checked: the share in (0, 2], ``ok(second)`` true;
+    ``name``, ``second`` and ``rule`` word the message."""
     try:
-        share, speed = (float(v) for v in value)
+        share, other = (float(v) for v in value)
     except (TypeError, ValueError):
-        raise ValueError(f"low_speed_ceiling {value!r} must be (share, speed), True, False "
+        raise ValueError(f"{name} {value!r} must be (share, {second}), True, False "
                          "or None") from None
-    if not (0 < share <= 2 and speed > 0 and not math.isnan(speed)):
-        raise ValueError(f"low_speed_ceiling {value!r}: the share must be in (0, 2] and the "
-                         "speed > 0 m/s (inf: at every speed)")
-    return share, speed
+    if not (0 < share <= 2 and ok(other)):
+        raise ValueError(f"{name} {value!r}: the share must be in (0, 2] and the {rule}")
+    return share, other
 
 
 def _regulariser(floor, relative_floor) -> GaussianKernelRegulariser:
@@ -346,6 +353,23 @@ class DCEEController:
         over the oracle, paired -0.0070, 104 of 120 runs better, and ice
         -0.0065) and left the paper's roads as they were over 36 seeds
         (``docs/robustness.md``, 0.9.20).
+    collapse_ceiling : (float, float), bool or None
+        ``(share, threshold)``: while the believed curve (the posterior mean's B, C,
+        E) keeps less than ``threshold`` [-] of its peak friction at twice its peak
+        slip (:func:`~dcee_abs.road.tyre.friction_behind_peak`), DCEE's command is
+        at most ``share`` [-] (up to 2) of the torque that holds the believed peak
+        (:meth:`peak_torque`), at every speed.  On such a curve (C near 2, peak
+        slip near 0.025: a wheel past the peak runs on to lock) DCEE's steps of
+        +400 N m, one period ahead no worse than any other, took the wheel to slip
+        0.15-0.19 every 0.05-0.1 s, the tyre carrying 0.23-0.4 of its peak for
+        20-30 ms.  The paper's curves keep 0.87 (dry) to 0.98 (snow) there, so
+        their beliefs seldom pass under the threshold; a ceiling at every speed
+        on every curve had cost snow 1.9 % and a change from ice to dry 2.8 times
+        the oracle's distance, for there the belief's peak was below the road's
+        (``docs/robustness.md``, 0.9.20).  None or True (the default):
+        :data:`DEFAULT_COLLAPSE_CEILING`; False: none (:data:`PAPER_SETTINGS`).
+        Front brakes only (off with four: not measured).  Measured in
+        ``docs/robustness.md`` (0.9.21).
     rear_friction_share : float
         With all four brakes (``ControlContext.brakes == "all"``): the rear
         axle's torque is this share of the front's, times the ratio of the axle
@@ -388,7 +412,8 @@ class DCEEController:
                  settled_relative_roughening=DEFAULT_SETTLED_RELATIVE_ROUGHENING,
                  settle_time: float | None = DEFAULT_SETTLE_TIME,
                  keep_force_sign: bool = False,
-                 low_speed_ceiling: tuple[float, float] | bool | None = None) -> None:
+                 low_speed_ceiling: tuple[float, float] | bool | None = None,
+                 collapse_ceiling: tuple[float, float] | bool | None = None) -> None:
         actions = np.asarray(actions, dtype=float)
         if actions.ndim != 1 or actions.size < 2 or not np.all(np.isfinite(actions)):
             raise ValueError(f"actions {actions!r} must be two or more finite increments")
@@ -468,9 +493,16 @@ class DCEEController:
         if low_speed_ceiling is True or low_speed_ceiling is None:
             low_speed_ceiling = DEFAULT_LOW_SPEED_CEILING
         if low_speed_ceiling is not False:
-            share, speed = _checked_ceiling(low_speed_ceiling)
-            low_speed_ceiling = (share, speed)
+            low_speed_ceiling = _checked_ceiling(
+                "low_speed_ceiling", low_speed_ceiling, "speed",
+                "speed > 0 m/s (inf: at every speed)", lambda v: v > 0 and not math.isnan(v))
         self.low_speed_ceiling = low_speed_ceiling or None
+        if collapse_ceiling is True or collapse_ceiling is None:
+            collapse_ceiling = DEFAULT_COLLAPSE_CEILING
+        self.collapse_ceiling = (None if collapse_ceiling is False
+                                 else _checked_ceiling("collapse_ceiling", collapse_ceiling,
+                                                       "threshold", "threshold in (0, 1]",
+                                                       lambda v: 0 < v <= 1))
         self._largest_step = float(np.max(np.abs(actions)))
         self.filter: RegularizedParticleFilter | None = None
         self._resampler = StratifiedResampler()
@@ -501,6 +533,11 @@ class DCEEController:
                     f", below {self.low_speed_ceiling[1]:g} m/s")
                    + f" at most {self.low_speed_ceiling[0]:g} of the believed peak's torque "
                    "(front brakes only)")
+                + ("" if self.collapse_ceiling is None else
+                   f", while the believed curve keeps under {self.collapse_ceiling[1]:g} of "
+                   "its peak at twice its peak slip at most "
+                   f"{self.collapse_ceiling[0]:g} of the torque that holds it (front brakes "
+                   "only)")
                 + ("" if self.prior is None else f", prior {self.prior}")
                 + (", when lost the world box with E <= 1 (front brakes only)"
                    if self._wide_default else
@@ -572,6 +609,7 @@ class DCEEController:
         else:
             self._brake_periods = 0
         self._ceiling = None if context.brakes == "all" else self.low_speed_ceiling
+        self._collapse = None if context.brakes == "all" else self.collapse_ceiling
         self._applied = 0.0                  # the torque the wheel got, as far as it knows
         self._u = 0.0
         self._four = context.brakes == "all"
@@ -638,6 +676,8 @@ class DCEEController:
         self._u = float(u[a])
         if self._ceiling is not None and post.mean[COL["U"]] < self._ceiling[1]:
             self._u = min(self._u, self._ceiling[0] * self.peak_torque(float(F_star_bar[a])))
+        if self._collapse is not None and self._believed_collapsing(post):
+            self._u = min(self._u, self._collapse[0] * self.peak_torque(float(F_star_bar[a])))
         if self.guard is not None:
             lessons = self.guard.diagnostics.get("guard_lessons", 0.0)
             gripped = self.guard.diagnostics.get("guard_gripped", 0.0)
@@ -710,6 +750,15 @@ class DCEEController:
         """
         v = self._ctx.vehicle
         return max(slip_tracking_torque(0.0, 0.0, U_FLOOR, -2.0 * F_star / v.m, -F_star, v), 0.0)
+
+    def _believed_collapsing(self, post) -> bool:
+        """Whether the posterior mean's curve keeps less than ``collapse_ceiling``'s
+        threshold of its peak friction at :data:`COLLAPSE_SLIP_FACTOR` times its peak
+        slip."""
+        mean = post.mean
+        behind = friction_behind_peak(mean[COL["B"]], mean[COL["C"]], mean[COL["E"]],
+                                      COLLAPSE_SLIP_FACTOR)
+        return behind < self._collapse[1]
 
     def _arriving(self, commands: np.ndarray) -> np.ndarray:
         """The torque each command gives the wheel in the first period it reaches it

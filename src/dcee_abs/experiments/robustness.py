@@ -97,6 +97,8 @@ VARIANTS = {"dcee-paper": ("dcee", dict(_OFF)),
             # (0.9.20: a ceiling at every speed, 1.05 of the believed peak's torque, in
             # place of 0.98 below 6.5 m/s; by hand on the sharp curves, docs/robustness.md)
             "dcee+cap1.05": ("dcee", {"low_speed_ceiling": (1.05, math.inf)}),
+            # (0.9.21: the collapse ceiling is the default; this is 0.9.20's controller)
+            "dcee-collapse": ("dcee", {"collapse_ceiling": False}),
             # (0.9.13: the D jitter floors halved, absolute 0.01 -> 0.005, relative
             # 1.5 % -> 0.75 %; docs/robustness.md)
             "dcee+dfloor0.5": ("dcee", {"roughening": _scaled(DEFAULT_ROUGHENING, 5, 0.5),

@@ -20,8 +20,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..numerics import as_floats
-from ._kernels import (held_peak_share_of, magic_formula_slope_ufunc, magic_formula_ufunc,
-                       slip_ratio_ufunc)
+from ._kernels import (held_peak_share_of, magic_formula_and_slope, magic_formula_slope_ufunc,
+                       magic_formula_ufunc, slip_ratio_ufunc)
 
 #: Speed below which the slip denominator is held constant [m/s].
 U_FLOOR = 0.5
@@ -131,6 +131,34 @@ def magic_formula_peak_slip(B: float, C: float, E: float, limit: float = 1.0) ->
         else:
             hi = mid
     return min(0.5 * (lo + hi) / B, limit)
+
+
+def friction_behind_peak(B: float, C: float, E: float, factor: float = 2.0) -> float:
+    """The friction of the Magic Formula curve (eq. 8) at ``factor`` times its peak
+    slip, as a share of its peak ``D`` [-]: how far the curve falls behind its peak.
+
+    The paper's roads keep most of it at twice the peak slip (dry 0.87, wet 0.92,
+    snow 0.98); a sharp curve of SPEC 11's world (C near 2, E near -10, peak slip
+    0.025) keeps 0.6, and a wheel driven past its peak there runs on to lock.  1 for
+    a curve without a peak within full slip (:func:`magic_formula_peak_slip`
+    returns 1 there).  Scalar, in plain Python around the compiled eq. (8).
+
+    Parameters
+    ----------
+    B, C, E : float
+        Magic Formula coefficients [-] (D cancels).
+    factor : float
+        Multiple of the peak slip at which the friction is taken [-] (> 1).
+
+    Returns
+    -------
+    float
+        ``mu(factor k*) / D`` [-], at most 1.
+    """
+    peak = magic_formula_peak_slip(B, C, E)
+    if peak >= 1.0:
+        return 1.0
+    return float(magic_formula_and_slope(factor * peak, float(B), float(C), 1.0, float(E))[0])
 
 
 def held_peak_share(B: float, C: float, E: float, sigma: float) -> float:
