@@ -177,3 +177,19 @@ def test_on_a_sharp_world_curve_repeated_resets_take_the_wide_prior_within_a_sec
     widened = s["est_diag_widened"]
     assert widened.max() == 1.0 and s["time"][int(np.argmax(widened > 0))] < 1.0
     assert m.distance_ratio < 1.40             # 1.538 of the bound at 0.9.9
+
+
+@pytest.mark.slow
+def test_on_a_sharp_world_curve_the_collapse_ceiling_shortens_the_stop():
+    """B 24.8, C 1.89, E -9.1 (peak slip 0.024; twice past it the curve keeps 0.6 of its
+    peak), seeds 0 and 1: without the collapse ceiling DCEE's +400 N m steps took the
+    wheel to slip 0.15-0.19 every 0.05-0.1 s; by hand at 0.9.21 1.275 / 1.663 of the
+    oracle's distance without it, 1.190 / 1.333 with it (docs/robustness.md, 0.9.21)."""
+    ratios = {}
+    for ceiling in (None, False):
+        for seed in (0, 1):
+            m = simulate(make_controller("dcee", collapse_ceiling=ceiling),
+                         "24.7775,1.89113,1.30152,-9.11641", 20.0, seed=seed).metrics
+            assert m.stopped and m.wheel_lock_longest_s <= 0.1, (ceiling, seed)
+            ratios[ceiling, seed] = m.distance_ratio
+    assert ratios[None, 0] + ratios[None, 1] < ratios[False, 0] + ratios[False, 1]

@@ -118,3 +118,15 @@ def test_on_a_sharp_curve_the_command_never_passes_the_ceiling_while_the_belief_
                          for B, C, E in zip(free["est_B"], free["est_C"], free["est_E"])])
     f_cap = share * np.array([c.peak_torque(f) for f in free["ctrl_F_star_bar"]])
     assert np.any((free["torque"] > f_cap + 1.0) & (f_behind < threshold))
+
+
+def test_it_is_off_while_the_fault_handling_doubts_a_sensor():
+    c = DCEEController(particles=100)
+    _reset(c)
+    assert not c._sensors_doubted()
+    c.faults.monitor.noise_scale[1] = 10.0       # a noisy wheel-speed channel declared
+    assert c._sensors_doubted()
+    c.faults.monitor.noise_scale[1] = 1.0
+    c.faults.monitor.status[0] = "stuck"
+    assert c._sensors_doubted()
+    assert not _reset(DCEEController(particles=100, fault_handling=False))._sensors_doubted()

@@ -368,8 +368,12 @@ class DCEEController:
         the oracle's distance, for there the belief's peak was below the road's
         (``docs/robustness.md``, 0.9.20).  None or True (the default):
         :data:`DEFAULT_COLLAPSE_CEILING`; False: none (:data:`PAPER_SETTINGS`).
-        Front brakes only (off with four: not measured).  Measured in
-        ``docs/robustness.md`` (0.9.21).
+        Front brakes only (off with four: not measured), and off while the fault
+        handling holds a sensor failed or noisier than its data sheet (the
+        belief's shape is then not to be trusted: under ten times the noise on
+        every speed, snow seed 1, the ceiling held the torque low before the
+        handler's fallback took the mean of it, 1.514 of the bound against
+        1.159 without it).  Measured in ``docs/robustness.md`` (0.9.21).
     rear_friction_share : float
         With all four brakes (``ControlContext.brakes == "all"``): the rear
         axle's torque is this share of the front's, times the ratio of the axle
@@ -676,7 +680,8 @@ class DCEEController:
         self._u = float(u[a])
         if self._ceiling is not None and post.mean[COL["U"]] < self._ceiling[1]:
             self._u = min(self._u, self._ceiling[0] * self.peak_torque(float(F_star_bar[a])))
-        if self._collapse is not None and self._believed_collapsing(post):
+        if (self._collapse is not None and not self._sensors_doubted()
+                and self._believed_collapsing(post)):
             self._u = min(self._u, self._collapse[0] * self.peak_torque(float(F_star_bar[a])))
         if self.guard is not None:
             lessons = self.guard.diagnostics.get("guard_lessons", 0.0)
@@ -750,6 +755,13 @@ class DCEEController:
         """
         v = self._ctx.vehicle
         return max(slip_tracking_torque(0.0, 0.0, U_FLOOR, -2.0 * F_star / v.m, -F_star, v), 0.0)
+
+    def _sensors_doubted(self) -> bool:
+        """Whether the fault handling holds a sensor failed, or noisier than its data
+        sheet: then the believed curve's shape is not to be trusted."""
+        m = None if self.faults is None else self.faults.monitor
+        return m is not None and (any(s not in ("ok", "absent") for s in m.status)
+                                  or max(m.noise_scale) > 1.0)
 
     def _believed_collapsing(self, post) -> bool:
         """Whether the posterior mean's curve keeps less than ``collapse_ceiling``'s
