@@ -10,7 +10,7 @@ from dcee_abs import make_controller, simulate
 from dcee_abs.control.base import ControlContext
 from dcee_abs.control.dcee import (COLLAPSE_SLIP_FACTOR, DEFAULT_COLLAPSE_CEILING,
                                    PAPER_SETTINGS, DCEEController)
-from dcee_abs.road.tyre import friction_behind_peak, magic_formula
+from dcee_abs.road.tyre import friction_behind_peak, magic_formula, magic_formula_peak_slip
 from dcee_abs.vehicle import VehicleParams
 
 VEH = VehicleParams()
@@ -61,6 +61,21 @@ def test_the_share_is_the_curve_at_that_slip_over_its_peak(B, C, E, factor):
 def test_a_curve_without_a_peak_keeps_all_of_it():
     assert friction_behind_peak(10.0, 1.0, 0.0) == 1.0       # C <= 1: rises to full slip
     assert friction_behind_peak(10.0, 0.8, -2.0) == 1.0
+
+
+@pytest.mark.parametrize("factor", [1.0, 0.5, -2.0, float("nan"), float("inf")])
+def test_a_factor_not_beyond_the_peak_is_refused_naming_it(factor):
+    with pytest.raises(ValueError, match=f"factor {factor!r}"):
+        friction_behind_peak(10.0, 1.9, -1.0, factor)
+
+
+@pytest.mark.parametrize("curve", [(10.0, 1.9, 1.0), (24.7775, 1.89113, -9.11641),
+                                   (5.0, 1.4, -3.0), (10.0, 1.0, 0.0)])
+def test_a_peak_slip_given_is_the_one_it_would_find(curve):
+    peak = magic_formula_peak_slip(*curve)
+    assert friction_behind_peak(*curve, 2.0, peak) == friction_behind_peak(*curve, 2.0)
+    if peak < 1.0:                      # and it is used as given, not found again
+        assert friction_behind_peak(*curve, 2.0, 0.5 * peak) == pytest.approx(1.0, abs=1e-9)
 
 
 def test_the_ceiling_is_on_by_default_with_the_front_brakes():

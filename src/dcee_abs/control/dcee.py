@@ -668,7 +668,10 @@ class DCEEController:
                     else self._brake_rear.preview(self._u_rear, self._arrival))
         else:
             rear = 0.0
-        fine = self._slip_horizon(post)       # (the told brake's lag beyond it: one interval)
+        collapse = self._collapse is not None and not self._sensors_doubted()
+        # the believed peak slip, found once for the horizon and the collapse ceiling
+        peak = self._believed_peak_slip(post) if collapse else None
+        fine = self._slip_horizon(post, peak)   # (the told brake's lag beyond it: one interval)
         lag = self._lag_periods(post)
         F_bar, F_star_bar, P = self.evaluate(sub, u if brake is None else self._arriving(u),
                                              rear, fine, max(lag - fine, 0))
@@ -680,8 +683,7 @@ class DCEEController:
         self._u = float(u[a])
         if self._ceiling is not None and post.mean[COL["U"]] < self._ceiling[1]:
             self._u = min(self._u, self._ceiling[0] * self.peak_torque(float(F_star_bar[a])))
-        if (self._collapse is not None and not self._sensors_doubted()
-                and self._believed_collapsing(post)):
+        if collapse and self._believed_collapsing(post, peak):
             self._u = min(self._u, self._collapse[0] * self.peak_torque(float(F_star_bar[a])))
         if self.guard is not None:
             lessons = self.guard.diagnostics.get("guard_lessons", 0.0)
@@ -763,13 +765,19 @@ class DCEEController:
         return m is not None and (any(s not in ("ok", "absent") for s in m.status)
                                   or max(m.noise_scale) > 1.0)
 
-    def _believed_collapsing(self, post) -> bool:
+    @staticmethod
+    def _believed_peak_slip(post) -> float:
+        """The peak slip of the posterior mean's curve [-] (:func:`magic_formula_peak_slip`)."""
+        mean = post.mean
+        return magic_formula_peak_slip(mean[COL["B"]], mean[COL["C"]], mean[COL["E"]])
+
+    def _believed_collapsing(self, post, peak: float | None = None) -> bool:
         """Whether the posterior mean's curve keeps less than ``collapse_ceiling``'s
         threshold of its peak friction at :data:`COLLAPSE_SLIP_FACTOR` times its peak
-        slip."""
+        slip ``peak`` [-] (None: found here)."""
         mean = post.mean
         behind = friction_behind_peak(mean[COL["B"]], mean[COL["C"]], mean[COL["E"]],
-                                      COLLAPSE_SLIP_FACTOR)
+                                      COLLAPSE_SLIP_FACTOR, peak)
         return behind < self._collapse[1]
 
     def _arriving(self, commands: np.ndarray) -> np.ndarray:
@@ -825,17 +833,20 @@ class DCEEController:
         """The told brake's lag in periods, above :data:`BRAKE_HORIZON_SPEED` (else 0)."""
         return self._brake_periods if post.mean[COL["U"]] > BRAKE_HORIZON_SPEED else 0
 
-    def _slip_horizon(self, post) -> int:
-        """The periods of ``horizon_fraction`` alone (each predicted period by period)."""
+    def _slip_horizon(self, post, peak: float | None = None) -> int:
+        """The periods of ``horizon_fraction`` alone (each predicted period by period),
+        from the believed peak slip ``peak`` [-] if found already (None: found here, only
+        as far as it matters)."""
         if self.horizon_fraction == 0.0:
             return 1
         mean = post.mean
         v = self._ctx.vehicle
         # the slip the largest torque step moves in one period, I_w dkappa/dt = R dT / U
         step = self._largest_step * v.R * self._ctx.dt / (v.I_w * max(mean[COL["U"]], U_FLOOR))
-        # (a peak beyond step / (0.75 fraction) gives one period: no need to find it)
-        peak = magic_formula_peak_slip(mean[COL["B"]], mean[COL["C"]], mean[COL["E"]],
-                                       limit=step / (0.75 * self.horizon_fraction))
+        if peak is None:
+            # (a peak beyond step / (0.75 fraction) gives one period: no need to find it)
+            peak = magic_formula_peak_slip(mean[COL["B"]], mean[COL["C"]], mean[COL["E"]],
+                                           limit=step / (0.75 * self.horizon_fraction))
         return int(min(max(round(step / (self.horizon_fraction * peak)), 1), self.horizon_max))
 
     def _believed_collapsed(self, sub: np.ndarray) -> bool:

@@ -133,7 +133,8 @@ def magic_formula_peak_slip(B: float, C: float, E: float, limit: float = 1.0) ->
     return min(0.5 * (lo + hi) / B, limit)
 
 
-def friction_behind_peak(B: float, C: float, E: float, factor: float = 2.0) -> float:
+def friction_behind_peak(B: float, C: float, E: float, factor: float = 2.0,
+                         peak: float | None = None) -> float:
     """The friction of the Magic Formula curve (eq. 8) at ``factor`` times its peak
     slip, as a share of its peak ``D`` [-]: how far the curve falls behind its peak.
 
@@ -149,13 +150,24 @@ def friction_behind_peak(B: float, C: float, E: float, factor: float = 2.0) -> f
         Magic Formula coefficients [-] (D cancels).
     factor : float
         Multiple of the peak slip at which the friction is taken [-] (> 1).
+    peak : float or None
+        The curve's peak slip [-] if the caller has it already
+        (:func:`magic_formula_peak_slip` of the same ``B, C, E``); None: found here.
 
     Returns
     -------
     float
         ``mu(factor k*) / D`` [-], at most 1.
+
+    Raises
+    ------
+    ValueError
+        For a ``factor`` that is not a finite number above 1.
     """
-    peak = magic_formula_peak_slip(B, C, E)
+    if not (factor > 1.0 and math.isfinite(factor)):
+        raise ValueError(f"factor {factor!r} must be a finite multiple of the peak slip > 1")
+    if peak is None:
+        peak = magic_formula_peak_slip(B, C, E)
     if peak >= 1.0:
         return 1.0
     return float(magic_formula_and_slope(factor * peak, float(B), float(C), 1.0, float(E))[0])
