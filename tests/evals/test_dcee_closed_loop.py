@@ -193,3 +193,24 @@ def test_on_a_sharp_world_curve_the_collapse_ceiling_shortens_the_stop():
             assert m.stopped and m.wheel_lock_longest_s <= 0.1, (ceiling, seed)
             ratios[ceiling, seed] = m.distance_ratio
     assert ratios[None, 0] + ratios[None, 1] < ratios[False, 0] + ratios[False, 1]
+
+
+@pytest.mark.slow
+def test_on_a_broad_world_curve_the_guard_learns_that_the_peak_lies_past_its_release_slip():
+    """B 4.3, C 1.47, D 0.36 (peak slip 0.34, past the guard's first release slip of
+    0.3), seeds 0 and 1: without the raise the guard released the wheel 127 times in
+    seed 0 as DCEE held it near its peak, by hand at 0.9.21 1.280 / 1.189 of the
+    oracle's distance; since 0.9.22 two releases that showed no peak raise the release
+    slip (docs/robustness.md, 0.9.22)."""
+    from dcee_abs.control.safety import LockGuard
+    out = {}
+    for raise_ in (1.5, None):
+        for seed in (0, 1):
+            r = simulate(make_controller("dcee", guard=LockGuard(release_raise=raise_)),
+                         "4.25441,1.47309,0.356121,-0.792021", 20.0, seed=seed)
+            m = r.metrics
+            assert m.stopped and m.wheel_lock_longest_s <= 0.1, (raise_, seed)
+            out[raise_, seed] = (m.distance_ratio, r.signals["ctrl_guard_releases"][-1])
+    for seed in (0, 1):
+        assert out[1.5, seed][0] < out[None, seed][0]
+        assert out[1.5, seed][1] < 0.25 * out[None, seed][1]

@@ -363,7 +363,9 @@ def test_the_predicted_slip_is_eq_9_differentiated():
 
 @pytest.mark.parametrize("kw", [{"slip_release": 0.1, "slip_recover": 0.2},
                                 {"release_factor": 1.5}, {"fallback_slip": 0.1},
-                                {"release_lead": -0.5}, {"release_lead": float("nan")}])
+                                {"release_lead": -0.5}, {"release_lead": float("nan")},
+                                {"release_raise": 1.0}, {"release_raise": float("inf")},
+                                {"release_slip_max": 0.2}, {"release_slip_max": 1.0}])
 def test_bad_settings(kw):
     with pytest.raises(ValueError):
         LockGuard(**kw)
@@ -391,3 +393,82 @@ def test_dcee_widens_its_prior_on_a_lesson_of_the_guard_not_on_any_release(key, 
     assert bool(r["est_diag_widened"][-1] == 1.0) is widens
     if widens:
         assert np.all(r["est_diag_widened"][:100] == 0.0)
+
+
+def quick_release(g, k, slip=-0.31, U=20.0):
+    """The wheel passes ``slip`` and is back at -0.02 within a few periods: a release in
+    which the friction the wheel showed never rose (the stable side of a broad curve).
+    Returns the period after it."""
+    released = g.diagnostics["guard_releases"]
+    while g.diagnostics["guard_releases"] == released:    # (through the speed filters)
+        g.apply(meas(k, U, slip, 1500.0), 1500.0)
+        k += 1
+        assert k < 10_000
+    while g.diagnostics["guard_release"] == 1.0:
+        g.apply(meas(k, U, -0.02, 700.0), 1500.0)
+        k += 1
+    assert not np.isfinite(g._shown_slip)               # (the premise: no lesson)
+    return k + 100
+
+
+def settled(g, U=20.0):
+    for k in range(60):
+        g.apply(meas(k, U, -0.05, 1500.0), 1500.0)
+    return 60
+
+
+def test_two_releases_that_showed_no_peak_raise_the_release_slip_to_its_most():
+    g = guard()
+    k = settled(g)
+    k = quick_release(g, k)
+    assert g._start_slip == pytest.approx(0.3)          # one such release is no evidence
+    k = quick_release(g, k)
+    assert g._start_slip == pytest.approx(0.45)         # the second raises it by 1.5
+    for j in range(k, k + 50):                          # slip 0.4: the stable side now
+        g.apply(meas(j, 20.0, -0.4, 1500.0), 1500.0)
+    assert g.diagnostics["guard_releases"] == 2.0
+    k = quick_release(g, k + 50, slip=-0.46)
+    assert g._start_slip == pytest.approx(0.5)          # at most release_slip_max
+    k = quick_release(g, k, slip=-0.51)
+    assert g._start_slip == pytest.approx(0.5)
+
+
+def test_releases_further_apart_than_the_peak_memory_raise_nothing():
+    g = guard()
+    k = settled(g)
+    k = quick_release(g, k)
+    for j in range(k, k + 1100):                        # 1.1 s of quiet braking
+        g.apply(meas(j, 20.0, -0.05, 1500.0), 1500.0)
+    quick_release(g, k + 1100)
+    assert g._start_slip == pytest.approx(0.3)
+
+
+def test_without_release_raise_the_release_slip_stays():
+    g = LockGuard(release_raise=None)
+    g.reset(ControlContext(VEH, 1e-3, 3000.0, np.random.default_rng(0)))
+    k = settled(g)
+    for _ in range(3):
+        k = quick_release(g, k)
+    assert g._start_slip == pytest.approx(0.3)
+
+
+def test_a_lesson_at_a_slip_the_first_start_catches_takes_the_raise_back():
+    g = guard()
+    k = settled(g)
+    k = quick_release(g, quick_release(g, k))
+    assert g._start_slip == pytest.approx(0.45)
+    for j in range(k, k + 60):                          # then the wheel runs away on ice
+        g.apply(meas(j, 20.0, -0.02 - 0.008 * (j - k), 2000.0), 2000.0)
+    assert g.diagnostics["guard_release"] == 1.0
+    k, u = ice_spin_up(g, k + 60)
+    assert g.diagnostics["guard_lessons"] == 1.0 and g._shown_slip < 0.15
+    assert g._release_slip == pytest.approx(0.3)
+    assert g._start_slip == pytest.approx(min(0.3, 2.0 * g._shown_slip))
+
+
+def test_below_15_kmh_a_release_raises_nothing():
+    g = guard()
+    k = settled(g, U=4.0)
+    for _ in range(3):
+        k = quick_release(g, k, slip=-0.6, U=4.0)
+    assert g._release_slip == pytest.approx(0.3)

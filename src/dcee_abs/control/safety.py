@@ -16,6 +16,16 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   times that), for the brake goes on falling for that long after the command
   rises (0.9.20: before, a brake falling at its rate limit went on to 90-470 N m
   while the slip came back, and rebuilding took 70-90 ms: ``docs/reliability.md``).
+  SPEC 11's world has curves whose peak lies past a slip of 0.3 (out to 0.5): there a
+  controller holding the peak is released again and again on the stable side.  So
+  two releases in a row that showed no peak (neither lesson below, and the friction
+  the wheel showed never rising) raise the slip that starts the next by
+  ``release_raise`` (1.5), up to ``release_slip_max`` (0.5), until a lesson shows a
+  peak the first start would catch or the road grips better (0.9.22: on a curve
+  peaking at 0.34 the guard had released the wheel 127 times in one stop:
+  ``docs/robustness.md``).  One such release is no evidence: DCEE's first overshoot
+  on dry gives one, and a raise after it had started the release at the change to
+  wet later (toothed rings, hydraulic brake: 1.118 -> 1.128 of the bound).
 * **Re-apply in steps.**  After a release the torque has a ceiling that doubles
   every ``reapply_doubling`` while the torque presses against it (within 0.9
   of it), as production ABS builds pressure again in steps rather than at
@@ -123,7 +133,20 @@ class LockGuard:
     Parameters
     ----------
     slip_release : float
-        Front slip magnitude that starts a release [-].
+        Front slip magnitude that starts a release [-] (until raised:
+        ``release_raise``).
+    release_raise : float or None
+        When two releases in a row above ``lock_speed``, within ``peak_memory`` of
+        each other, showed no peak (no lesson, the friction the wheel showed never
+        rising) while no lesson is held, the slip that starts the next release is
+        raised by this factor [-], up to ``release_slip_max``: the wheel was on the
+        stable side of a curve whose peak lies beyond ``slip_release`` (SPEC 11's
+        world has peaks out to a slip of 0.5).  A lesson whose slip the unraised
+        start catches (twice it below ``slip_release``), or a road that grips
+        better, takes it back.  None: never raised (before 0.9.22).
+    release_slip_max : float
+        The most a raise takes the start of a release to [-] (default 0.5,
+        SPEC 11's lock and the world's largest peak slip).
     slip_recover : float
         Slip magnitude below which the release ends [-].
     release_factor : float
@@ -187,6 +210,8 @@ class LockGuard:
     """
 
     slip_release: float = 0.3
+    release_raise: float | None = 1.5
+    release_slip_max: float = 0.5
     slip_recover: float = 0.05
     release_factor: float = 0.5
     hold_factor: float = 0.9
@@ -223,6 +248,13 @@ class LockGuard:
             raise ValueError(f"reapply_margin {self.reapply_margin!r} must be > 0 or None")
         if not (math.isfinite(self.release_lead) and self.release_lead >= 0):
             raise ValueError(f"release_lead {self.release_lead!r} must be a finite number >= 0")
+        if self.release_raise is not None and not (self.release_raise > 1
+                                                   and math.isfinite(self.release_raise)):
+            raise ValueError(f"release_raise {self.release_raise!r} must be a finite factor > 1 "
+                             "or None")
+        if not self.slip_release <= self.release_slip_max < 1:
+            raise ValueError(f"release_slip_max {self.release_slip_max!r} must be in "
+                             f"[slip_release, 1)")
         if not -1 < self.fallback_slip < 0:
             raise ValueError(f"fallback_slip {self.fallback_slip!r} must be in (-1, 0)")
 
@@ -247,6 +279,8 @@ class LockGuard:
         self._shown_slip = math.inf               # slip of the peak the wheel showed
         self._peak_seen_t = math.inf              # when the wheel last showed its peak
         self._peak_mu = math.inf                  # the friction it showed there [-]
+        self._release_slip = self.slip_release    # the start before lessons (raised)
+        self._no_peak_t = -math.inf               # when a release last showed no peak
         self.diagnostics = dict.fromkeys(self.fields, 0.0)
 
     def apply(self, measurement: Measurement, proposed: float, lost: bool = False) -> float:
@@ -267,6 +301,7 @@ class LockGuard:
             self._peak_seen_t = self._shown_slip = math.inf
             if gripped:
                 self._ceiling = self._peak_mu = math.inf
+                self._release_slip = self.slip_release
             self._slow = False
         if self._slow and not self._releasing and t - self._slow_t > self.peak_memory:
             self._slow = False             # a slow release is forgotten as a lesson is
@@ -305,8 +340,13 @@ class LockGuard:
                     self._releasing = False
                     if t - self._release_t >= self.learn_time:
                         self._slow, self._slow_t = True, t
-                    if over_the_peak or (t - self._release_t >= self.learn_time
-                                         and self._rose_to_the_end()):
+                    taught = over_the_peak or (t - self._release_t >= self.learn_time
+                                               and self._rose_to_the_end())
+                    if not (taught or rose) and sc.U > self.lock_speed:
+                        self._no_peak(t)
+                    if taught:
+                        if 2.0 * -self._kappa_at_max < self.slip_release:
+                            self._release_slip = self.slip_release   # a peak it catches
                         # the wheel has shown where the peak is (or that it is nearer)
                         self._shown_slip = min(self._shown_slip, -self._kappa_at_max)
                         self._peak_seen_t, self._peak_mu = t, self._mu_max
@@ -361,6 +401,17 @@ class LockGuard:
         rate = slip_rate(sc.kappa, sc.domega_f, sc.U, -sc.decel, self._ctx.vehicle.R)
         return sc.kappa + self._lead * max(rate, 0.0)
 
+    def _no_peak(self, t: float) -> None:
+        """A release that showed no peak ended at ``t`` [s]: the second within
+        ``peak_memory`` while no lesson is held raises the release slip
+        (``release_raise``)."""
+        if self.release_raise is None or math.isfinite(self._shown_slip):
+            return
+        if t - self._no_peak_t <= self.peak_memory:
+            self._release_slip = min(self._release_slip * self.release_raise,
+                                     self.release_slip_max)
+        self._no_peak_t = t
+
     @property
     def _peak_slip(self) -> float:
         """Slip below which the floor may act [-]: the peak's shown, at most ``slip_recover``."""
@@ -369,8 +420,8 @@ class LockGuard:
     @property
     def _start_slip(self) -> float:
         """Slip that starts a release above ``lock_speed`` [-]: twice the peak's shown, at
-        most ``slip_release``."""
-        return min(self.slip_release, 2.0 * self._shown_slip)
+        most ``slip_release`` (or its raise, ``release_raise``)."""
+        return min(self._release_slip, 2.0 * self._shown_slip)
 
     def _fallback_torque(self, sc) -> float:
         """The fallback's torque [N m]: the baselines' slip law holding ``fallback_slip``,

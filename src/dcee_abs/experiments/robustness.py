@@ -43,6 +43,7 @@ from ..estimation.prior import (MIXED_PRIOR, WORLD_PRIOR, WORLD_PRIOR_E1, Mixtur
 from ..control.dcee import (DEFAULT_RELATIVE_ROUGHENING, DEFAULT_ROUGHENING,
                            DEFAULT_SETTLE_TIME, DEFAULT_SETTLED_RELATIVE_ROUGHENING,
                            DEFAULT_SETTLED_ROUGHENING, HELD_PEAK_TIME, PAPER_SETTINGS as _OFF)
+from ..control.safety import LockGuard
 from . import where
 from .common import Journal, labelled_controller, run_parallel, table, workers_text, write_lines
 
@@ -99,6 +100,9 @@ VARIANTS = {"dcee-paper": ("dcee", dict(_OFF)),
             "dcee+cap1.05": ("dcee", {"low_speed_ceiling": (1.05, math.inf)}),
             # (0.9.21: the collapse ceiling is the default; this is 0.9.20's controller)
             "dcee-collapse": ("dcee", {"collapse_ceiling": False}),
+            # (0.9.22: the guard raises its release slip past a curve's peak beyond it;
+            # this is 0.9.21's controller)
+            "dcee-raise": ("dcee", {"guard": LockGuard(release_raise=None)}),
             # (0.9.13: the D jitter floors halved, absolute 0.01 -> 0.005, relative
             # 1.5 % -> 0.75 %; docs/robustness.md)
             "dcee+dfloor0.5": ("dcee", {"roughening": _scaled(DEFAULT_ROUGHENING, 5, 0.5),
