@@ -365,7 +365,7 @@ def test_the_predicted_slip_is_eq_9_differentiated():
                                 {"release_factor": 1.5}, {"fallback_slip": 0.1},
                                 {"release_lead": -0.5}, {"release_lead": float("nan")},
                                 {"release_raise": 1.0}, {"release_raise": float("inf")},
-                                {"release_slip_max": 0.2}, {"release_slip_max": 1.0}])
+                                {"release_slip_max": 0.0}, {"release_slip_max": 1.0}])
 def test_bad_settings(kw):
     with pytest.raises(ValueError):
         LockGuard(**kw)
@@ -443,8 +443,9 @@ def test_releases_further_apart_than_the_peak_memory_raise_nothing():
     assert g._start_slip == pytest.approx(0.3)
 
 
-def test_without_release_raise_the_release_slip_stays():
-    g = LockGuard(release_raise=None)
+@pytest.mark.parametrize("kw", [{"release_raise": None}, {"release_slip_max": 0.2}])
+def test_without_release_raise_or_room_for_it_the_release_slip_stays(kw):
+    g = LockGuard(**kw)
     g.reset(ControlContext(VEH, 1e-3, 3000.0, np.random.default_rng(0)))
     k = settled(g)
     for _ in range(3):

@@ -146,7 +146,8 @@ class LockGuard:
         better, takes it back.  None: never raised (before 0.9.22).
     release_slip_max : float
         The most a raise takes the start of a release to [-] (default 0.5,
-        SPEC 11's lock and the world's largest peak slip).
+        SPEC 11's lock and the world's largest peak slip; below ``slip_release`` it
+        raises nothing).
     slip_recover : float
         Slip magnitude below which the release ends [-].
     release_factor : float
@@ -252,9 +253,8 @@ class LockGuard:
                                                    and math.isfinite(self.release_raise)):
             raise ValueError(f"release_raise {self.release_raise!r} must be a finite factor > 1 "
                              "or None")
-        if not self.slip_release <= self.release_slip_max < 1:
-            raise ValueError(f"release_slip_max {self.release_slip_max!r} must be in "
-                             f"[slip_release, 1)")
+        if not 0 < self.release_slip_max < 1:
+            raise ValueError(f"release_slip_max {self.release_slip_max!r} must be in (0, 1)")
         if not -1 < self.fallback_slip < 0:
             raise ValueError(f"fallback_slip {self.fallback_slip!r} must be in (-1, 0)")
 
@@ -409,7 +409,7 @@ class LockGuard:
             return
         if t - self._no_peak_t <= self.peak_memory:
             self._release_slip = min(self._release_slip * self.release_raise,
-                                     self.release_slip_max)
+                                     max(self.release_slip_max, self.slip_release))
         self._no_peak_t = t
 
     @property

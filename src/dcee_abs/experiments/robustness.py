@@ -101,7 +101,7 @@ VARIANTS = {"dcee-paper": ("dcee", dict(_OFF)),
             # (0.9.21: the collapse ceiling is the default; this is 0.9.20's controller)
             "dcee-collapse": ("dcee", {"collapse_ceiling": False}),
             # (0.9.22: the guard raises its release slip past a curve's peak beyond it;
-            # this is 0.9.21's controller)
+            # this is 0.9.21's controller; one guard for the process, reset by each run)
             "dcee-raise": ("dcee", {"guard": LockGuard(release_raise=None)}),
             # (0.9.13: the D jitter floors halved, absolute 0.01 -> 0.005, relative
             # 1.5 % -> 0.75 %; docs/robustness.md)
