@@ -539,6 +539,46 @@ def test_normalised_innovation_matches_the_plain_formula_and_skips_missing():
     assert np.isnan(normalised_innovation(v, w, np.full(3, np.nan), var))
 
 
+@pytest.mark.parametrize("d", range(1, 10))
+def test_the_weighted_mean_sums_each_column_in_row_order(d):
+    """Any number of columns (summed four at a time) gives each column's plain sum of
+    ``w_i x_i`` in row order, added to what ``out`` held (from column ``first``)."""
+    from dcee_abs.estimation._kernels import weighted_mean_into
+    rng = np.random.default_rng(d)
+    x = rng.normal(size=(257, d + 2)) * 10.0 ** rng.integers(-3, 4, d + 2)
+    w = rng.random(257)
+    out = np.full(d, 0.5)
+    weighted_mean_into(x, w, out, 1)
+    for j in range(d):
+        acc = 0.5
+        for i in range(257):
+            acc += w[i] * x[i, 1 + j]
+        assert out[j] == pytest.approx(acc, rel=1e-12, abs=1e-12 * np.abs(w @ x[:, 1 + j]).max())
+
+
+def test_the_gate_and_the_trigger_read_the_same_moments_as_alone():
+    """The filter computes the predicted readings' mean and covariance once a step for
+    both the gate and the trigger; each gives the number it gives from the particles."""
+    from dcee_abs.estimation._kernels import (component_innovations, normalised_innovation,
+                                              normalised_innovation_of, state_moments)
+    rng = np.random.default_rng(12)
+    v = np.ascontiguousarray(rng.normal([20.0, 60.0, 68.0, 10, 1.9, 1, 0.97],
+                                        [0.3, 2.0, 0.5, 1, 0.1, 0.1, 0.01], (400, 7)))
+    w = rng.random(400)
+    w /= w.sum()
+    var = np.array([0.2, 0.5, 0.5])
+    mean, cov = np.empty(3), np.empty((3, 3))
+    state_moments(v, w, mean, cov)
+    assert np.allclose(mean, w @ v[:, :3], rtol=1e-13)
+    assert np.allclose(cov, weighted_covariance(np.ascontiguousarray(v[:, :3]), w), rtol=1e-12)
+    for y in (np.array([20.4, 61.0, 67.5]), np.array([20.4, np.nan, 67.5])):
+        assert normalised_innovation_of(mean, cov, y, var) == normalised_innovation(v, w, y, var)
+        z = np.empty(3)
+        component_innovations(mean, cov, y, var, z)
+        want = (y - mean) / np.sqrt(np.diag(cov) + var)
+        assert np.allclose(z, want, rtol=1e-14, equal_nan=True)
+
+
 def test_a_measurement_less_sure_than_the_data_sheet_weighs_as_a_wider_likelihood():
     """``variance_scale`` (a toothed ring's old reading) is the likelihood with the
     variances scaled, for this measurement only."""

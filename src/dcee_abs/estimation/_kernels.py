@@ -290,17 +290,47 @@ def slip_spread(values, weights, R, u_floor):
 def weighted_mean_into(values, weights, out, first):
     """Eq. (17): ``out[j] += sum_i w_i values[i, first + j]`` for the ``out.size``
     columns from ``first`` (``out`` zeroed by the caller)."""
-    n, d = values.shape[0], out.size
-    if d <= 2:                 # a column or two: each sum in a register, one pass each
-        for j in range(d):
-            acc = out[j]
-            for i in range(n):
-                acc += weights[i] * values[i, first + j]
-            out[j] = acc
-        return
-    for i in range(n):         # more: one pass over the rows (the same sums, in the same order)
-        for j in range(d):
-            out[j] += weights[i] * values[i, first + j]
+    # Each column's sum in a register, the rows in order; up to four columns per pass
+    # over the rows, so that four independent chains of additions run side by side.
+    d = out.size
+    j = 0
+    while j < d:
+        k = min(d - j, 4)
+        c = first + j
+        if k == 4:
+            _sum_four(values, weights, out, c, j)
+        elif k == 3:
+            _sum_three(values, weights, out, c, j)
+        else:
+            for q in range(k):
+                acc = out[j + q]
+                for i in range(values.shape[0]):
+                    acc += weights[i] * values[i, c + q]
+                out[j + q] = acc
+        j += k
+
+
+@njit(**INLINE)
+def _sum_four(values, weights, out, c, j):
+    a0, a1, a2, a3 = out[j], out[j + 1], out[j + 2], out[j + 3]
+    for i in range(values.shape[0]):
+        w = weights[i]
+        a0 += w * values[i, c]
+        a1 += w * values[i, c + 1]
+        a2 += w * values[i, c + 2]
+        a3 += w * values[i, c + 3]
+    out[j], out[j + 1], out[j + 2], out[j + 3] = a0, a1, a2, a3
+
+
+@njit(**INLINE)
+def _sum_three(values, weights, out, c, j):
+    a0, a1, a2 = out[j], out[j + 1], out[j + 2]
+    for i in range(values.shape[0]):
+        w = weights[i]
+        a0 += w * values[i, c]
+        a1 += w * values[i, c + 1]
+        a2 += w * values[i, c + 2]
+    out[j], out[j + 1], out[j + 2] = a0, a1, a2
 
 
 @njit(**KERNEL)
@@ -465,14 +495,14 @@ def inverse_cdf(weights, points, out):
 
 
 @njit(**KERNEL)
-def stratified(weights, rng, out):
-    """Stratified resampling into ``out`` (m,): the points ``(j + U_j) / m`` drawn
-    from ``rng`` in compiled code, the same numbers as
-    ``(np.arange(m) + rng.random(m)) / m``."""
+def stratified(weights, uniforms, out):
+    """Stratified resampling into ``out`` (m,): the points ``(j + U_j) / m`` of the
+    ``m`` uniforms ``U_j`` in [0, 1).  (The uniforms come from numpy: a generator
+    passed into compiled code costs about 12 us per call to type.)"""
     m = out.size
     points = np.empty(m)
     for j in range(m):
-        points[j] = (j + rng.random()) / m
+        points[j] = (j + uniforms[j]) / m
     inverse_cdf(weights, points, out)
 
 
@@ -526,16 +556,16 @@ def jitter_covariance(values, S, h, absolute, relative, out):
 
 
 @njit(**KERNEL)
-def add_correlated_normals(values, factor, rng, out):
-    """``out = values + eps @ factor.T``, ``eps ~ N(0, I)`` drawn row by row from
-    ``rng`` (numpy's order), kept as columns so that each product term is a
-    contiguous loop over the particles (vectorised)."""
+def add_correlated_normals(values, factor, normals, out):
+    """``out = values + normals @ factor.T`` for ``normals`` of the shape of ``values``,
+    kept as columns so that each product term is a contiguous loop over the
+    particles (vectorised)."""
     n, d = values.shape
     eps = np.empty((d, n))
     acc = np.empty((d, n))
     for i in range(n):
         for j in range(d):
-            eps[j, i] = rng.standard_normal()
+            eps[j, i] = normals[i, j]
             acc[j, i] = values[i, j]
     for k in range(d):
         a = acc[k]
@@ -620,15 +650,24 @@ def gaussian_log_likelihood(states, y, inv_var, out):
 
 
 @njit(**KERNEL)
-def component_innovations(values, weights, y, variance, z):
+def state_moments(values, weights, mean, cov):
+    """Weighted mean ``(3,)`` and covariance ``(3, 3)`` (eq. 22) of the predicted
+    states, the first three columns of ``values`` ``(n, 7)``, into ``mean`` and
+    ``cov``: what the innovation gate and the retrogressive trigger both read."""
+    m, c = weighted_mean_cov(values, weights, 3)
+    mean[:] = m
+    cov[:, :] = c
+
+
+@njit(**KERNEL)
+def component_innovations(mean, cov, y, variance, z):
     """Each measured component's innovation in standard deviations of its own
-    predictive spread: ``z_j = (y_j - E[x_j]) / sqrt(Var[x_j] + variance_j)`` over
-    the predicted states, the first three columns of ``values`` ``(n, 7)``;
-    NaN where ``y_j`` is not finite.  For the filter's innovation gate."""
-    mean, full = weighted_mean_cov(values, weights, 3)
+    predictive spread: ``z_j = (y_j - E[x_j]) / sqrt(Var[x_j] + variance_j)``, from
+    the predicted states' :func:`state_moments`; NaN where ``y_j`` is not finite.
+    For the filter's innovation gate."""
     for j in range(3):
         if math.isfinite(y[j]):
-            z[j] = (y[j] - mean[j]) / math.sqrt(full[j, j] + variance[j])
+            z[j] = (y[j] - mean[j]) / math.sqrt(cov[j, j] + variance[j])
         else:
             z[j] = np.nan
 
@@ -643,6 +682,12 @@ def normalised_innovation(values, weights, y, variance):
     positive definite.
     """
     mean, full = weighted_mean_cov(values, weights, 3)
+    return normalised_innovation_of(mean, full, y, variance)
+
+
+@njit(**KERNEL)
+def normalised_innovation_of(mean, full, y, variance):
+    """:func:`normalised_innovation` from the predicted states' :func:`state_moments`."""
     idx = np.empty(3, dtype=np.int64)
     k = 0
     for j in range(3):

@@ -91,13 +91,12 @@ class GaussianKernelRegulariser:
 
 def add_correlated_normals(values: np.ndarray, factor: np.ndarray,
                            rng: np.random.Generator) -> np.ndarray:
-    """``values + eps @ factor.T`` with ``eps ~ N(0, I)`` of the shape of ``values``.
-
-    The same normal numbers, in the same order, as ``rng.standard_normal(values.shape)``
-    (drawn in compiled code from the same generator, about three times faster
-    than numpy's own call); the product differs from numpy's only by rounding.
+    """``values + eps @ factor.T`` with ``eps ~ N(0, I)`` of the shape of ``values``,
+    ``rng.standard_normal(values.shape)``; the product (compiled) differs from
+    numpy's own only by rounding.
     """
     values = np.ascontiguousarray(values, dtype=float)
     out = np.empty_like(values)
-    kernels.add_correlated_normals(values, np.ascontiguousarray(factor, dtype=float), rng, out)
+    kernels.add_correlated_normals(values, np.ascontiguousarray(factor, dtype=float),
+                                   rng.standard_normal(values.shape), out)
     return out

@@ -37,7 +37,7 @@ class StratifiedResampler:
     def resample(self, weights, rng, m=None):
         m = len(weights) if m is None else m
         out = np.empty(m, dtype=np.int64)
-        kernels.stratified(np.ascontiguousarray(weights, dtype=float), rng, out)
+        kernels.stratified(np.ascontiguousarray(weights, dtype=float), rng.random(m), out)
         return out
 
 

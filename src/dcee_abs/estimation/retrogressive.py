@@ -94,10 +94,13 @@ class InnovationTrigger:
         self._limit = chi2_upper_quantile(self.alpha, 3 * self.window)
 
     def fires(self, P: float, *, values: np.ndarray, weights: np.ndarray, y: np.ndarray,
-              variance: np.ndarray, **_) -> bool:
+              variance: np.ndarray, moments=None, **_) -> bool:
         """Whether to reset, given the predicted particles ``values`` ``(n, 7)`` (states in
-        the first three columns), their weights, the measurement and its noise variances."""
-        nis = kernels.normalised_innovation(values, weights, y, variance)
+        the first three columns), their weights, the measurement and its noise variances;
+        ``moments``: the states' weighted mean ``(3,)`` and covariance ``(3, 3)`` if the
+        filter has them already (None: computed here)."""
+        nis = (kernels.normalised_innovation(values, weights, y, variance) if moments is None
+               else kernels.normalised_innovation_of(moments[0], moments[1], y, variance))
         if nis != nis:                      # no usable component
             return False
         self._nis.append(nis)

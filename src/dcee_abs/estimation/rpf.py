@@ -402,7 +402,9 @@ class RegularizedParticleFilter:
             self.ring.push(ps.values)
             if windows is not None:
                 self._obs = self.ring.observed(ps.values, np.asarray(y, dtype=float), windows)
-        y = self._gated(np.asarray(y, dtype=float))
+        # (the predicted states' mean and covariance, for the gate and the trigger)
+        moments = self._state_moments() if self.gate is not None else None
+        y = self._gated(np.asarray(y, dtype=float), moments)
         if P is None and getattr(self.trigger, "needs_P", False):
             P = self.tracking_error_variance(ps.values, self._w)
         reset = self._reset_requested
@@ -419,7 +421,7 @@ class RegularizedParticleFilter:
         if not reset and self.trigger is not None:
             reset = self.trigger.fires(
                 P, values=self._observed(), weights=self._w, y=np.asarray(y, dtype=float),
-                variance=self._variance())
+                variance=self._variance(), moments=moments)
         self._k += 1
         self._since_reset = 0 if reset else self._since_reset + 1
         if reset and not switched:
@@ -460,12 +462,20 @@ class RegularizedParticleFilter:
         """
         self._widen = self.wide_prior is not None
 
-    def _gated(self, y: np.ndarray) -> np.ndarray:
-        """``y`` with its outlying components made missing (the innovation gate)."""
+    def _state_moments(self) -> tuple[np.ndarray, np.ndarray]:
+        """Weighted mean ``(3,)`` and covariance ``(3, 3)`` of what the particles
+        predict the sensors read (eq. 22)."""
+        mean, cov = np.empty(3), np.empty((3, 3))
+        kernels.state_moments(self._observed(), self._w, mean, cov)
+        return mean, cov
+
+    def _gated(self, y: np.ndarray, moments) -> np.ndarray:
+        """``y`` with its outlying components made missing (the innovation gate), given
+        the predicted readings' :meth:`_state_moments`."""
         if self.gate is None:
             return y
         z = np.empty(3)
-        kernels.component_innovations(self._observed(), self._w, y, self._variance(), z)
+        kernels.component_innovations(moments[0], moments[1], y, self._variance(), z)
         out = y
         for j in range(3):
             if abs(z[j]) > self.gate and self._rejected_run[j] < self.gate_run:
@@ -593,7 +603,7 @@ class RegularizedParticleFilter:
         if ring is not None:
             ring.shift(ps.values[:, 1:3] - values[:, 1:3])
         self._obs = None
-        return float(accepted.mean())
+        return np.count_nonzero(accepted) / accepted.size
 
     def _redraw_reversing(self, params: np.ndarray, prior) -> None:
         """With ``keep_force_sign``, draw the rows of ``params`` (a view of the particles'

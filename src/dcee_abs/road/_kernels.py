@@ -84,6 +84,32 @@ def held_peak_share_of(B: float, C: float, E: float, peak: float, sigma: float, 
     return min(best, 1.0)
 
 
+@njit(**KERNEL_STRICT)
+def peak_slip(B: float, C: float, E: float, limit: float) -> float:
+    """Slip magnitude of the Magic Formula's largest friction [-], at most ``limit``
+    (the method: :func:`dcee_abs.road.tyre.magic_formula_peak_slip`).
+
+    Plain IEEE arithmetic and the C library's ``atan`` and ``tan`` (not the
+    branch-free versions), so that it returns the very number the same bisection
+    gives in Python: DCEE finds this each period, where Python took about 40 us.
+    """
+    if not (B > 0.0 and C > 1.0):
+        return 1.0
+    target = math.tan(math.pi / (2.0 * C))
+    limit = min(limit, 1.0)
+    hi = min(1.0 / math.sqrt(E - 1.0), B * limit) if E > 1.0 else B * limit
+    if hi - E * (hi - math.atan(hi)) <= target:   # the fold (E > 1), or beyond the limit
+        return min(hi / B, limit)
+    lo = 0.0
+    for _ in range(32):                           # phi(x) = x - E (x - atan x) rises here
+        mid = 0.5 * (lo + hi)
+        if mid - E * (mid - math.atan(mid)) < target:
+            lo = mid
+        else:
+            hi = mid
+    return min(0.5 * (lo + hi) / B, limit)
+
+
 # ------------------------------------------- Pacejka pure longitudinal force
 # A tyre of a property file (road/tir.py) packed for the compiled force, in this
 # order (the scale factors folded in where they only multiply):

@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike
 
 from ..numerics import as_floats
 from ._kernels import (held_peak_share_of, magic_formula_and_slope, magic_formula_slope_ufunc,
-                       magic_formula_ufunc, slip_ratio_ufunc)
+                       magic_formula_ufunc, peak_slip, slip_ratio_ufunc)
 
 #: Speed below which the slip denominator is held constant [m/s].
 U_FLOOR = 0.5
@@ -107,30 +107,13 @@ def magic_formula_peak_slip(B: float, C: float, E: float, limit: float = 1.0) ->
     With ``x = B kappa`` and ``phi(x) = x - E (x - atan x)`` the friction is
     ``D sin(C atan(phi))``, largest where ``C atan(phi) = pi / 2``, that is
     ``phi = tan(pi / (2 C))``.  For ``E <= 1`` ``phi`` rises with ``x`` and the
-    peak is that root (found by bisection); for ``E > 1`` ``phi`` is largest at
-    ``x = 1 / sqrt(E - 1)``, which is the peak if ``phi`` stays below the root's
-    value.  ``C <= 1``: the friction rises to full slip (1 returned).  Scalar, in
-    plain Python (a few microseconds), for controllers that need it each period.
+    peak is that root (found by bisection, 32 halvings); for ``E > 1`` ``phi`` is
+    largest at ``x = 1 / sqrt(E - 1)``, which is the peak if ``phi`` stays below
+    the root's value.  ``C <= 1``: the friction rises to full slip (1 returned).
+    Scalar, compiled (:func:`dcee_abs.road._kernels.peak_slip`, about 1 us), for
+    controllers that need it each period.
     """
-    if not (B > 0 and C > 1):
-        return 1.0
-    target = math.tan(math.pi / (2.0 * C))
-
-    def phi(x):
-        return x - E * (x - math.atan(x))
-
-    limit = min(limit, 1.0)
-    hi = min(1.0 / math.sqrt(E - 1.0), B * limit) if E > 1.0 else B * limit
-    if phi(hi) <= target:               # the fold (E > 1), or the peak lies beyond the limit
-        return min(hi / B, limit)
-    lo = 0.0
-    for _ in range(32):
-        mid = 0.5 * (lo + hi)
-        if phi(mid) < target:
-            lo = mid
-        else:
-            hi = mid
-    return min(0.5 * (lo + hi) / B, limit)
+    return peak_slip(float(B), float(C), float(E), float(limit))
 
 
 def friction_behind_peak(B: float, C: float, E: float, factor: float = 2.0,
