@@ -402,10 +402,12 @@ def test_step_ratio_scales_the_substep_count():
     B, C, D = np.full(5, 12.0), np.full(5, 1.5), np.full(5, 1.1)
     tau = VEH.I_w * np.maximum(U, 0.5) / (VEH.R ** 2 * B * C * D * VEH.m * VEH.g / 2)
     for ratio in (1.0, 2.0, 3.5):
-        model = DoubleCornerModel(VEH, step_ratio=ratio)        # below 1 m/s only
-        want = np.clip(np.ceil(1e-3 / (np.where(U < 1.0, ratio, 1.0) * tau)), 1,
-                       model.max_substeps)
-        assert np.array_equal(model.substep_counts(U, B, C, D), want)
+        for below in (1.0, None):                                # None: the default, 5 m/s
+            model = (DoubleCornerModel(VEH, step_ratio=ratio) if below is None
+                     else DoubleCornerModel(VEH, step_ratio=ratio, step_ratio_below=below))
+            want = np.clip(np.ceil(1e-3 / (np.where(U < (below or 5.0), ratio, 1.0) * tau)), 1,
+                           model.max_substeps)
+            assert np.array_equal(model.substep_counts(U, B, C, D), want)
     everywhere = DoubleCornerModel(VEH, step_ratio=2.0, step_ratio_below=np.inf)
     assert np.array_equal(everywhere.substep_counts(U, B, C, D),
                           np.clip(np.ceil(1e-3 / (2.0 * tau)), 1, 40))

@@ -35,7 +35,7 @@ import numpy as np
 from ..estimation import (DoubleCornerModel, GaussianKernelRegulariser, RegularizedParticleFilter,
                           StratifiedResampler, UniformPrior)
 from ..errors import InputError
-from ..estimation.model import check_substep_settings
+from ..estimation.model import STEP_RATIO_BELOW, check_substep_settings
 from ..estimation.particles import COL
 from ..estimation.prior import (LOW_FRICTION_PRIOR, PRIORS, WORLD_PRIOR, WORLD_PRIOR_E1,
                                 MixturePrior, named_prior)
@@ -189,11 +189,12 @@ class DCEEController:
         retrogressive resampling.  None: off.
     step_ratio : float
         The filter model's longest sub-step in units of the wheel time constant
-        below 1 m/s (see :class:`~dcee_abs.estimation.DoubleCornerModel`; 2 by
-        default).
+        below ``step_ratio_below`` (see :class:`~dcee_abs.estimation.DoubleCornerModel`;
+        2 by default).
     step_ratio_below : float
-        The speed under which ``step_ratio`` applies [m/s] (default 1; ``inf``:
-        at every speed).
+        The speed under which ``step_ratio`` applies [m/s] (default
+        :data:`~dcee_abs.estimation.model.STEP_RATIO_BELOW`, 5; 1 until 0.9.22;
+        ``inf``: at every speed).
     prior : UniformPrior, MixturePrior, str or None
         The inner filter's prior, or its name in
         :data:`~dcee_abs.estimation.prior.NAMED_PRIORS` ("paper", "world",
@@ -401,7 +402,7 @@ class DCEEController:
                  trigger: str = "innovation", roughening=DEFAULT_ROUGHENING,
                  gap_reset: tuple[float, float] | None = DEFAULT_GAP_RESET,
                  relative_roughening=DEFAULT_RELATIVE_ROUGHENING, step_ratio: float = 2.0,
-                 step_ratio_below: float = 1.0,
+                 step_ratio_below: float = STEP_RATIO_BELOW,
                  prior: UniformPrior | MixturePrior | str | None = None,
                  wide_prior: UniformPrior | MixturePrior | bool | None = None,
                  low_friction_prior: UniformPrior | MixturePrior | bool | None = None,

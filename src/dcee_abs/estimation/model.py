@@ -27,11 +27,12 @@ analytic Magic Formula slope; stable for any step where the slope is
 positive) and explicit in U.  Past the friction peak the linearisation
 overshoots, so each particle takes the sub-steps its own wheel mode needs:
 enough for ``h <= r tau_i`` with ``r = step_ratio`` below ``step_ratio_below``
-(2 below 1 m/s by default) and ``r = 1`` above (at least ``substeps``, at most
-``max_substeps``).  (Before version 0.3 the step was ``h <= tau_i`` at every
-speed; ``docs/results/substep.md`` has the one-period error of the wheel speed
-under each rule, measured on the filter's own particle clouds.)  The compiled
-code is in :mod:`dcee_abs.estimation._kernels`.
+(2 below :data:`STEP_RATIO_BELOW`, 5 m/s, by default) and ``r = 1`` above (at least
+``substeps``, at most ``max_substeps``).  (Before version 0.3 the step was
+``h <= tau_i`` at every speed, and until 0.9.22 the ratio 2 held only below 1 m/s;
+``docs/results/substep.md`` has the one-period error of the wheel speed under each
+rule, measured on the filter's own particle clouds, and the closed loop.)  The
+compiled code is in :mod:`dcee_abs.estimation._kernels`.
 """
 
 from __future__ import annotations
@@ -44,6 +45,13 @@ import numpy as np
 from ..road.tyre import U_FLOOR
 from ..vehicle.params import VehicleParams
 from . import _kernels as kernels
+
+#: Speed under which the sub-steps may be ``step_ratio`` (2) wheel time constants
+#: long [m/s].  Below 5 m/s the wheel mode is so stiff that the filter's prediction
+#: took most of the control step (3-8 sub-steps a particle from 3 m/s down), and
+#: at ratio 2 its one-period error stays under a twentieth of the wheel-speed
+#: sensor's 0.2 m/s (``docs/results/substep.md``; 1 m/s until 0.9.22).
+STEP_RATIO_BELOW = 5.0
 
 
 def check_substep_settings(step_ratio: float, step_ratio_below: float) -> None:
@@ -104,7 +112,8 @@ class DoubleCornerModel:
         ``tau``.  2 by default (``docs/results/substep.md`` has the one-period
         errors of 1 and 2 and why only at low speed).
     step_ratio_below : float
-        Speed under which ``step_ratio`` applies [m/s] (default 1).
+        Speed under which ``step_ratio`` applies [m/s] (default
+        :data:`STEP_RATIO_BELOW`, 5).
     """
 
     vehicle: VehicleParams
@@ -113,7 +122,7 @@ class DoubleCornerModel:
     max_substeps: int = 40
     u_floor: float = U_FLOOR
     step_ratio: float = 2.0
-    step_ratio_below: float = 1.0
+    step_ratio_below: float = STEP_RATIO_BELOW
 
     def __post_init__(self):
         if self.substeps < 1:

@@ -11,8 +11,9 @@
    standard deviation is 0.2 m/s), and the mean sub-step count per particle
    (the cost).
 2. **Closed loop.** DCEE at its defaults with the rule of version 0.2 (ratio
-   1), the default (ratio 2 below 1 m/s), ratio 2 below 2 m/s and ratio 2 at every
-   speed; stops
+   1), that of 0.3-0.9.22 (ratio 2 below 1 m/s), ratio 2 below 3 m/s, the default
+   (ratio 2 below 5 m/s, :data:`~dcee_abs.estimation.model.STEP_RATIO_BELOW`) and
+   ratio 2 at every speed; stops
    from 20 m/s on dry, wet, snow and dry to wet at 0.5 s and at 9 m, seeds
    0..N-1: distance, worst ratio to the bound (also over seeds 0-3, those of
    the DCEE issue's acceptance), wheel lock, step time.
@@ -37,10 +38,13 @@ from .common import run_parallel, table, workers_text, write_lines
 SPEEDS = (20.0, 10.0, 5.0, 3.0, 2.0, 1.5, 1.0, 0.8, 0.6)
 RATIOS = (1.0, 2.0)
 ROADS = ("dry", "wet", "snow", "dry->wet@0.5s", "dry->wet@9m")
+#: The rule the later ones are paired against (the start of its name).
+PREVIOUS = "0.9.22"
 #: The closed-loop variants: (name, DCEEController keywords).
 RULES = (("0.2: ratio 1", {"step_ratio": 1.0}),
-         ("default: ratio 2 below 1 m/s", {}),
-         ("ratio 2 below 2 m/s", {"step_ratio_below": 2.0}),
+         ("0.9.22: ratio 2 below 1 m/s", {"step_ratio_below": 1.0}),
+         ("ratio 2 below 3 m/s", {"step_ratio_below": 3.0}),
+         ("default: ratio 2 below 5 m/s", {}),
          ("ratio 2 at every speed", {"step_ratio": 2.0, "step_ratio_below": float("inf")}))
 
 
@@ -128,9 +132,10 @@ def part_closed_loop(seeds: int, workers: int) -> list[str]:
     results, wall = run_parallel(_closed_loop, jobs, workers)
     rows = []
     for road in ROADS:
-        base = None
+        base = previous = None
         for rule, _ in RULES:
-            rs = [(j[2], r) for j, r in results if j[0] == rule and j[1] == road]
+            rs = sorted(((j[2], r) for j, r in results if j[0] == rule and j[1] == road),
+                        key=lambda sr: sr[0])
             d = np.array([r["distance"] for _, r in rs])
             if base is None:
                 base, change = d, ""
@@ -138,20 +143,30 @@ def part_closed_loop(seeds: int, workers: int) -> list[str]:
                 se = np.sqrt(base.var(ddof=1) / base.size + d.var(ddof=1) / d.size)
                 change = (f"{100 * (d.mean() / base.mean() - 1):+.2f} % "
                           f"({(d.mean() - base.mean()) / se:+.1f} s.e.)")
-            rows.append([road, rule, f"{d.mean():.3f} +- {d.std(ddof=1):.3f}", change,
+            if rule.startswith(PREVIOUS):
+                previous, paired = d, ""
+            elif previous is None:
+                paired = ""
+            else:                         # seed by seed against the rule before this one
+                diff = 100 * (d / previous - 1)
+                paired = (f"{diff.mean():+.3f} % (se {diff.std(ddof=1) / np.sqrt(diff.size):.3f}), "
+                          f"{int((diff < 0).sum())} / {int((diff > 0).sum())}")
+            rows.append([road, rule, f"{d.mean():.3f} +- {d.std(ddof=1):.3f}", change, paired,
                          f"{max(r['ratio'] for _, r in rs):.3f}",
                          f"{max(r['ratio'] for s, r in rs if s < 4):.3f}",
                          f"{max(r['lock'] for _, r in rs):.3f}", _d_error(rs),
                          f"{np.median([r['median'] for _, r in rs]):.0f} / "
                          f"{np.median([r['p99'] for _, r in rs]):.0f}"])
     header = ["road", "sub-step rule", "distance m, mean +- sd", "change of the mean",
-              "worst ratio", "worst ratio, seeds 0-3", "worst lock s",
+              "paired against 0.9.22's, shorter / longer", "worst ratio", "worst ratio, seeds 0-3", "worst lock s",
               "D error at the end %, mean / worst (seeds 0-2)", "step us median / p99"]
     return ["## Closed loop", "",
             f"{len(jobs)} DCEE stops from 20 m/s at the defaults but the sub-step rule, seeds "
             f"0..{seeds - 1}, {wall:.0f} s on {workers_text(workers)} (step times with two runs "
             "sharing the machine). Change: against the rule of 0.2, in standard errors of "
-            "the difference of the means.", "", table(header, rows), ""]
+            "the difference of the means. Paired: each seed's distance against its own "
+            "under 0.9.22's rule (ratio 2 below 1 m/s), the mean and its standard error, "
+            "and how many seeds stop shorter and longer.", "", table(header, rows), ""]
 
 
 def main(argv=None) -> int:
