@@ -48,9 +48,10 @@ from . import _kernels as kernels
 
 #: Speed under which the sub-steps may be ``step_ratio`` (2) wheel time constants
 #: long [m/s].  Below 5 m/s the wheel mode is so stiff that the filter's prediction
-#: took most of the control step (3-8 sub-steps a particle from 3 m/s down), and
-#: at ratio 2 its one-period error stays under a twentieth of the wheel-speed
-#: sensor's 0.2 m/s (``docs/results/substep.md``; 1 m/s until 0.9.22).
+#: took most of the control step (3-8 sub-steps a particle from 3 m/s down).  At
+#: ratio 2 the one-period error of the front wheel speed there has a p99 of
+#: 0.002 m/s and a worst particle of 0.08 m/s, against the sensor's 0.2 m/s
+#: (``docs/results/substep.md``; 1 m/s until 0.9.22).
 STEP_RATIO_BELOW = 5.0
 
 
