@@ -214,3 +214,23 @@ def test_on_a_broad_world_curve_the_guard_learns_that_the_peak_lies_past_its_rel
     for seed in (0, 1):
         assert out[1.5, seed][0] < out[None, seed][0]
         assert out[1.5, seed][1] < 0.25 * out[None, seed][1]
+
+
+@pytest.mark.slow
+def test_a_belief_held_at_the_low_friction_corner_takes_the_wide_prior_and_stops_shorter():
+    """B 28.3, C 1.90, D 0.54 (a sharp world curve): at 0.9.22 the belief stayed at the
+    low-friction prior's corner (B 40-48, C 1.56, D 0.41-0.45) for the whole stop, 1.33
+    of the bound.  With ``edge_widen`` the filter takes the wide prior, and the stop is
+    shorter; on snow, whose belief stays inside the first prior's stiffness, nothing
+    changes (docs/robustness.md, 0.9.23)."""
+    sharp = "28.3172,1.90194,0.541506,-4.19009"
+    out = {}
+    for edge in (False, True):
+        for road in (sharp, "snow"):
+            r = simulate(make_controller("dcee", edge_widen=edge), road, 20.0, seed=0)
+            m = r.metrics
+            assert m.stopped and m.wheel_lock_longest_s <= 0.1, (edge, road)
+            out[edge, road] = (m.stop_distance_m, r.signals["est_diag_widened"][-1])
+    assert out[True, sharp][1] == 1.0 and out[False, sharp][1] == 0.0
+    assert out[True, sharp][0] < out[False, sharp][0]
+    assert out[True, "snow"] == out[False, "snow"]

@@ -108,3 +108,56 @@ def test_the_low_friction_prior_s_resets_count_anew():
     kw = dict(low_friction_prior=LOW, low_friction_D=10.0, low_friction_time=0.2)
     assert _widened_after([50, 100, 150, 400], **kw).max() == 0.0
     assert _widened_after([50, 100, 150, 400, 500, 600, 700], **kw)[-1] == 1.0
+
+
+def test_the_edge_monitor_by_hand():
+    """At the edge only with all three of B, C and D past their lines, for ``steps``
+    updates in a row; a break starts the count again."""
+    from dcee_abs.estimation import EdgeMonitor
+    m = EdgeMonitor(steps=3)
+    corner, snow = (44.0, 1.56, 0.43), (20.0, 1.54, 0.30)
+    assert not m.update(*corner) and not m.update(*corner)
+    assert m.update(*corner) and m.held
+    assert not m.update(*snow) and not m.held
+    for one_short in ((20.9, 1.56, 0.43), (44.0, 1.49, 0.43), (44.0, 1.56, 0.39)):
+        m.reset()
+        assert not any(m.update(*one_short) for _ in range(5))
+    for bad in (dict(steps=0), dict(steps=1.5), dict(steps=True), dict(D_min=math.nan)):
+        with pytest.raises(ValueError):
+            EdgeMonitor(**bad)
+
+
+def test_a_belief_held_at_the_low_friction_corner_takes_the_wide_prior():
+    """A filter whose first prior is that corner takes the low-friction prior (E[D] <
+    0.45 for 0.1 s), stays there, and with an edge monitor then takes the wide prior;
+    without one, or without a wide prior, it does not."""
+    from dcee_abs.estimation import EdgeMonitor, RegularizedParticleFilter, UniformPrior
+    from dcee_abs.estimation.prior import WORLD_PRIOR_E1
+    from dcee_abs.vehicle import jaguar_xj
+    VEH = jaguar_xj()
+
+    def corner():
+        return UniformPrior(B=(40.0, 48.0), C=(1.55, 1.6), D=(0.41, 0.45), E=(-5.0, -3.0))
+
+    def widened(**kw):                  # (two priors alike, the second taken after 0.1 s)
+        f = RegularizedParticleFilter(VEH, 300, prior=corner(),
+                                      low_friction_prior=corner(), trigger=None, **kw)
+        rolling = np.array([20.0, 20.0 / VEH.R, 20.0 / VEH.R])       # coasting at 20 m/s
+        f.reset(rolling, np.random.default_rng(0))
+        seen = []
+        for _ in range(400):
+            f.step(rolling, 0.0)
+            d = f.diagnostics
+            assert not d["lost"]                     # (so only the edge can widen it)
+            seen.append((d["low_friction"], d["widened"]))
+        return seen
+
+    seen = widened(wide_prior=WORLD_PRIOR_E1, edge=EdgeMonitor())
+    first_low = next(k for k, (low, _) in enumerate(seen) if low)
+    first_wide = next(k for k, (_, wide) in enumerate(seen) if wide)
+    assert 90 <= first_low <= 110                    # E[D] < 0.45 for 0.1 s
+    assert first_wide == first_low + EdgeMonitor().steps   # 200 updates at the corner
+    assert not any(w for _, w in widened(wide_prior=WORLD_PRIOR_E1))
+    assert not any(w for _, w in widened(edge=EdgeMonitor()))
+    with pytest.raises(ValueError, match="edge"):
+        RegularizedParticleFilter(jaguar_xj(), 100, edge=LostMonitor())

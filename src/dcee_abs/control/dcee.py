@@ -35,6 +35,7 @@ import numpy as np
 from ..estimation import (DoubleCornerModel, GaussianKernelRegulariser, RegularizedParticleFilter,
                           StratifiedResampler, UniformPrior)
 from ..errors import InputError
+from ..estimation.health import EdgeMonitor
 from ..estimation.model import STEP_RATIO_BELOW, check_substep_settings
 from ..estimation.particles import COL
 from ..estimation.prior import (LOW_FRICTION_PRIOR, PRIORS, WORLD_PRIOR, WORLD_PRIOR_E1,
@@ -69,6 +70,9 @@ DEFAULT_SETTLED_RELATIVE_ROUGHENING = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0075, 0.0)
 DEFAULT_SETTLE_TIME = 0.5
 #: Force-gap reset: (relative gap (F*_bar - F_bar) / F*_bar, seconds it must last).
 DEFAULT_GAP_RESET = (0.15, 0.05)
+#: How long the belief must be held at the low-friction prior's sharp corner before
+#: ``edge_widen`` takes the wide prior [s].
+EDGE_TIME = 0.2
 #: Prediction horizon: (fraction of the believed peak slip, most periods) (see
 #: ``horizon_fraction``, docs/dcee.md).
 DEFAULT_HORIZON = (0.25, 10)
@@ -170,6 +174,13 @@ class DCEEController:
         (the paper's filter): measured at 0.9.17 it helped on the sharpest world
         curves, not on the world in sum, and cost 0.2 % on the paper's roads
         (``docs/robustness.md``).
+    edge_widen : bool
+        The filter takes its wide prior, as if lost, once its belief has been held
+        for 0.2 s at the low-friction prior's stiff, sharp corner
+        (:class:`~dcee_abs.estimation.health.EdgeMonitor`; the belief of a sharp
+        curve that differs from the right one by 0.02 of friction at the held slip).
+        Off by default (0.9.23: measured by hand on the quick sets only,
+        ``docs/robustness.md``).
     gap_reset : (float, float) or None
         ``(g, T)``: when the chosen action's predicted force stays below its
         predicted peak by more than the fraction ``g`` for ``T`` seconds, the
@@ -416,7 +427,7 @@ class DCEEController:
                  settled_roughening=DEFAULT_SETTLED_ROUGHENING,
                  settled_relative_roughening=DEFAULT_SETTLED_RELATIVE_ROUGHENING,
                  settle_time: float | None = DEFAULT_SETTLE_TIME,
-                 keep_force_sign: bool = False,
+                 keep_force_sign: bool = False, edge_widen: bool = False,
                  low_speed_ceiling: tuple[float, float] | bool | None = None,
                  collapse_ceiling: tuple[float, float] | bool | None = None) -> None:
         actions = np.asarray(actions, dtype=float)
@@ -495,6 +506,7 @@ class DCEEController:
             raise ValueError(f"held_peak {held_peak!r} must be a time constant > 0 s or None")
         self.held_peak = None if held_peak is None else float(held_peak)
         self.keep_force_sign = bool(keep_force_sign)
+        self.edge_widen = bool(edge_widen)
         if low_speed_ceiling is True or low_speed_ceiling is None:
             low_speed_ceiling = DEFAULT_LOW_SPEED_CEILING
         if low_speed_ceiling is not False:
@@ -533,6 +545,8 @@ class DCEEController:
                 + ("" if self.held_peak is None else
                    f", the peak held with the slip spread ({self.held_peak:g} s)")
                 + (", only curves that brake to a locked wheel" if self.keep_force_sign else "")
+                + (", the wide prior for a belief held at the low-friction prior's sharp "
+                   "corner" if self.edge_widen else "")
                 + ("" if self.low_speed_ceiling is None else
                    (", at every speed" if math.isinf(self.low_speed_ceiling[1]) else
                     f", below {self.low_speed_ceiling[1]:g} m/s")
@@ -592,6 +606,8 @@ class DCEEController:
             settled_regulariser=None if self.settled is None else _regulariser(*self.settled),
             settle_time=0.0 if self.settle_time is None else self.settle_time,
             keep_force_sign=self.keep_force_sign,
+            edge=EdgeMonitor(steps=max(round(EDGE_TIME / context.dt), 1)) if self.edge_widen
+            else None,
             ring=RingHistory(context.dt) if (self.ring_windows and self.faults is not None
                                              and ring_teeth(context.wheel_sensor)) else None)
         if self._four_refused(context):

@@ -7,7 +7,7 @@ retrogressive trigger ``fires``.  :class:`RegularizedParticleFilter` composes
 them and ``step``s once per measurement.
 """
 
-from .health import LostMonitor
+from .health import EdgeMonitor, LostMonitor
 from .likelihood import GaussianLikelihood
 from .mcmc import MetropolisHastingsMove
 from .model import DoubleCornerModel
@@ -29,4 +29,5 @@ __all__ = [
     "RESAMPLERS", "AdaptiveThreshold", "GaussianKernelRegulariser", "bandwidth", "lower_factor",
     "MetropolisHastingsMove", "PeakForceUncertaintyTrigger", "InnovationTrigger", "TRIGGERS",
     "effective_sample_size", "weighted_covariance", "weighted_mean", "LostMonitor",
+    "EdgeMonitor",
 ]

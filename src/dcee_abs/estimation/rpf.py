@@ -28,7 +28,7 @@ import numpy as np
 
 from ..road.tyre import U_FLOOR
 from ..vehicle.params import VehicleParams
-from .health import LostMonitor
+from .health import EdgeMonitor, LostMonitor
 from .likelihood import GaussianLikelihood
 from .mcmc import MetropolisHastingsMove
 from .model import DoubleCornerModel
@@ -167,6 +167,11 @@ class RegularizedParticleFilter:
     health : LostMonitor, optional
         Says when the filter is lost (:class:`~dcee_abs.estimation.health.LostMonitor`;
         diagnostics ``best_sigma`` and ``lost``).
+    edge : EdgeMonitor, optional
+        With a ``wide_prior`` and while the low-friction prior is the one in use:
+        once the monitor says the belief has been held at that prior's stiff, sharp
+        corner (:class:`~dcee_abs.estimation.health.EdgeMonitor`), the wide prior is
+        taken at the next measurement, as if lost.  None (default): off.
     wide_prior : UniformPrior or MixturePrior, optional
         What to do when lost: with a wider prior given, the first time the
         monitor declares the filter lost, the parameter particles are drawn
@@ -245,6 +250,7 @@ class RegularizedParticleFilter:
                  likelihood: GaussianLikelihood | None = None, resampler=None, threshold=None,
                  regulariser=None, move=None, trigger=DEFAULT_TRIGGER,
                  support: str = "prior", health: LostMonitor | None = None,
+                 edge: EdgeMonitor | None = None,
                  wide_prior: UniformPrior | MixturePrior | None = None,
                  low_friction_prior: UniformPrior | MixturePrior | None = None,
                  low_friction_D: float = 0.45, low_friction_time: float = 0.1,
@@ -287,6 +293,9 @@ class RegularizedParticleFilter:
             trigger = TRIGGERS[trigger]()
         self.trigger = trigger
         self.health = health or LostMonitor()
+        if edge is not None and not isinstance(edge, EdgeMonitor):
+            raise ValueError(f"edge {edge!r} must be an EdgeMonitor or None")
+        self.edge = edge
         if wide_prior is not None and not isinstance(wide_prior, PRIORS):
             raise ValueError(f"wide_prior {wide_prior!r} must be a UniformPrior or MixturePrior")
         self.wide_prior = wide_prior
@@ -353,6 +362,8 @@ class RegularizedParticleFilter:
         self._rejected = 0
         self._rejected_run = np.zeros(3, dtype=int)
         self.health.reset()
+        if self.edge is not None:
+            self.edge.reset()
         if self.trigger is not None:
             self.trigger.reset()
         y0 = np.asarray(y0, dtype=float)
@@ -524,6 +535,8 @@ class RegularizedParticleFilter:
             if self.health.lost:
                 self._since_reset = 0              # (lost: the belief is not settled)
             n_eff = kernels.reweight(ps.log_weights, loglik, w)
+            if self._at_edge(w):
+                self._widen = True                 # (taken at the next measurement)
             mean_D = self._mean_D(w)
             K_o = self.threshold.gain(mean_D)          # eq. (19)
             if self.low_friction_prior is not None and self._active_prior is self.prior:
@@ -558,6 +571,16 @@ class RegularizedParticleFilter:
 
     def _regulariser_now(self):
         return self.settled_regulariser if self._settled() else self.regulariser
+
+    def _at_edge(self, w: np.ndarray) -> bool:
+        """Whether the edge monitor, fed this update's mean ``B, C, D`` under the
+        low-friction prior, says the belief is held at that prior's sharp corner."""
+        if (self.edge is None or self.wide_prior is None or self.low_friction_prior is None
+                or self._active_prior is not self.low_friction_prior):
+            return False
+        m = np.zeros(3)
+        kernels.weighted_mean_into(self.particles.values, w, m, COL["B"])
+        return self.edge.update(m[0], m[1], m[2])
 
     def _mean_D(self, w: np.ndarray) -> float:
         """``E[D]`` under the weights ``w`` (eq. 17 on the D column)."""

@@ -103,6 +103,9 @@ VARIANTS = {"dcee-paper": ("dcee", dict(_OFF)),
             # (0.9.22: the guard raises its release slip past a curve's peak beyond it;
             # this is 0.9.21's controller; one guard for the process, reset by each run)
             "dcee-raise": ("dcee", {"guard": LockGuard(release_raise=None)}),
+            # (0.9.23, opt-in: a belief held at the low-friction prior's sharp corner
+            # takes the wide prior)
+            "dcee+edge": ("dcee", {"edge_widen": True}),
             # (0.9.13: the D jitter floors halved, absolute 0.01 -> 0.005, relative
             # 1.5 % -> 0.75 %; docs/robustness.md)
             "dcee+dfloor0.5": ("dcee", {"roughening": _scaled(DEFAULT_ROUGHENING, 5, 0.5),
