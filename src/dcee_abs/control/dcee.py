@@ -179,8 +179,10 @@ class DCEEController:
         for 0.2 s at the low-friction prior's stiff, sharp corner
         (:class:`~dcee_abs.estimation.health.EdgeMonitor`; the belief of a sharp
         curve that differs from the right one by 0.02 of friction at the held slip).
-        Off by default (0.9.23: measured by hand on the quick sets only,
-        ``docs/robustness.md``).
+        The monitor's lines (B > 21, C > 1.5, D > 0.40) are those of the default
+        priors: the paper's box and
+        :data:`~dcee_abs.estimation.prior.LOW_FRICTION_PRIOR`.  Off by default
+        (0.9.23, ``docs/robustness.md``).
     gap_reset : (float, float) or None
         ``(g, T)``: when the chosen action's predicted force stays below its
         predicted peak by more than the fraction ``g`` for ``T`` seconds, the
