@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from dcee_abs.experiments.substep_study import RATIOS, SPEEDS, _clouds, _closed_loop
+from dcee_abs.experiments.substep_study import RATIOS, RULES, SPEEDS, _clouds, _closed_loop
 
 
 def test_one_period_errors_on_the_filters_own_clouds():
@@ -14,12 +14,12 @@ def test_one_period_errors_on_the_filters_own_clouds():
         assert n2 <= n1                                   # longer steps: fewer of them
         assert np.all(np.isfinite(e1)) and np.all(np.isfinite(e2))
         assert e1.max() < 0.2                             # below the sensor's sd [m/s]
-        # ratio 2, where the default rule takes it (below 1 m/s), on every particle;
-        # above, on all but the far tail (at 5 m/s on seed 0 a particle at slip 0.94,
-        # far from the data, was 0.44 m/s off with one sub-step)
+        # ratio 2 (the default's below 5 m/s since 0.9.23) on every particle below
+        # 1 m/s; above, on all but the far tail (in version 0.3, at 5 m/s on seed 0, a particle
+        # at slip 0.94, far from the data, was 0.44 m/s off with one sub-step)
         assert (e2.max() if r["speed"] <= 1.0 else np.quantile(e2, 0.99)) < 0.2
 
 
 def test_closed_loop_row_of_the_default_rule():
-    r = _closed_loop(("default: ratio 2 below 1 m/s", "dry", 0))
+    r = _closed_loop((next(name for name, _ in RULES if name.startswith("default")), "dry", 0))
     assert r["lock"] == 0.0 and 1.0 < r["ratio"] < 1.05 and 0.0 <= r["D_error"] < 0.05
