@@ -653,3 +653,25 @@ def test_without_a_settled_regulariser_the_filter_is_unchanged():
     assert np.array_equal(runs[0], runs[1])          # the same jitter either way
     with pytest.raises(ValueError, match="settle_time"):
         RegularizedParticleFilter(VEH, 300, settle_time=-0.1)
+
+
+def test_a_user_trigger_without_a_moments_keyword_still_works():
+    """The filter hands its shared moments only to a trigger that says it takes them."""
+    from dcee_abs.estimation import RegularizedParticleFilter
+    calls = []
+
+    class Plain:
+        needs_P = False
+
+        def reset(self):
+            pass
+
+        def fires(self, P, *, values, weights, y, variance):
+            calls.append(y)
+            return False
+
+    f = RegularizedParticleFilter(VEH, 100, trigger=Plain())
+    y = np.array([20.0, 20.0 / VEH.R, 20.0 / VEH.R])
+    f.reset(y, np.random.default_rng(0))
+    f.step(y, 0.0)
+    assert len(calls) == 1

@@ -84,6 +84,7 @@ class InnovationTrigger:
 
     name = "innovation"
     needs_P = False
+    takes_moments = True        # (the filter hands over the predicted readings' moments)
 
     def __post_init__(self):
         self._limit = chi2_upper_quantile(self.alpha, 3 * self.window)

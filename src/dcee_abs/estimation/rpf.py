@@ -432,7 +432,8 @@ class RegularizedParticleFilter:
         if not reset and self.trigger is not None:
             reset = self.trigger.fires(
                 P, values=self._observed(), weights=self._w, y=np.asarray(y, dtype=float),
-                variance=self._variance(), moments=moments)
+                variance=self._variance(),
+                **({"moments": moments} if getattr(self.trigger, "takes_moments", False) else {}))
         self._k += 1
         self._since_reset = 0 if reset else self._since_reset + 1
         if reset and not switched:
