@@ -51,8 +51,12 @@ def test_the_share_is_the_curve_at_that_slip_over_its_peak(B, C, E, factor):
     got = friction_behind_peak(B, C, E, factor)
     assert -1.0 <= got <= 1.0 + 1e-12
     k = np.linspace(1e-5, 1.0, 200_001)
-    peak_mu = float(np.max(magic_formula(k, B, C, 1.0, E)))
-    if peak_mu < 0.999:
+    mu = magic_formula(k, B, C, 1.0, E)
+    peak_mu = float(np.max(mu))
+    # (still rising at full slip, its peak just beyond it: B 4, C 1.18, E 0 peaks at slip
+    # 1.005, where the grid's largest value, at slip 1, is within 1e-5 of D)
+    rising = int(np.argmax(mu)) == k.size - 1
+    if peak_mu < 0.999 or rising:
         assert got == 1.0                   # no peak within full slip (E <= 1: none at all)
     elif peak_mu > 0.99999:
         assert got == pytest.approx(_on_a_grid(B, C, E, factor), abs=2e-3)
