@@ -536,9 +536,7 @@ class RegularizedParticleFilter:
             if self.health.lost:
                 self._since_reset = 0              # (lost: the belief is not settled)
             n_eff = kernels.reweight(ps.log_weights, loglik, w)
-            if self._at_edge(w):
-                self._widen = True                 # (taken at the next measurement)
-            mean_D = self._mean_D(w)
+            mean_D = self._mean_D_watching_the_edge(w)
             K_o = self.threshold.gain(mean_D)          # eq. (19)
             if self.low_friction_prior is not None and self._active_prior is self.prior:
                 self._low_for = self._low_for + 1 if mean_D < self.low_friction_D else 0
@@ -573,15 +571,18 @@ class RegularizedParticleFilter:
     def _regulariser_now(self):
         return self.settled_regulariser if self._settled() else self.regulariser
 
-    def _at_edge(self, w: np.ndarray) -> bool:
-        """Whether the edge monitor, fed this update's mean ``B, C, D`` under the
-        low-friction prior, says the belief is held at that prior's sharp corner."""
+    def _mean_D_watching_the_edge(self, w: np.ndarray) -> float:
+        """``E[D]`` under the weights ``w``; with an edge monitor, under the low-friction
+        prior, the mean ``B, C, D`` in one pass, fed to it: held at that prior's sharp
+        corner, the wide prior is taken at the next measurement."""
         if (self.edge is None or self.wide_prior is None or self.low_friction_prior is None
                 or self._active_prior is not self.low_friction_prior):
-            return False
+            return self._mean_D(w)
         m = np.zeros(3)
         kernels.weighted_mean_into(self.particles.values, w, m, COL["B"])
-        return self.edge.update(m[0], m[1], m[2])
+        if self.edge.update(m[0], m[1], m[2]):
+            self._widen = True
+        return float(m[2])
 
     def _mean_D(self, w: np.ndarray) -> float:
         """``E[D]`` under the weights ``w`` (eq. 17 on the D column)."""
