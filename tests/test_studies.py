@@ -281,3 +281,21 @@ def test_dcee_plus_settle_is_now_dcee_and_minus_settle_the_old_defaults():
     old = controller("dcee-settle")
     assert old.settled is None and "settled" not in old.describe()
     assert VARIANTS["dcee-settle"][1] == {"settle_time": None}
+
+
+def test_a_study_refuses_an_unknown_controller_label_in_one_line_before_any_run(
+        tmp_path, capsys):
+    import pytest
+    from dcee_abs.experiments import four_wheel, reliability, robustness
+    for study in (robustness, reliability, four_wheel):
+        out = tmp_path / f"{study.__name__}.md"
+        with pytest.raises(SystemExit) as e:
+            study.main(["--out", str(out), "--seeds", "1", "--controllers", "dcee", "dcee+nope"])
+        assert e.value.code == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert "--controllers dcee+nope: unknown controller 'dcee+nope'" in err[-1]
+        assert not out.exists() and not out.with_suffix(".journal.jsonl").exists()
+    # the study labels themselves are known to the study that lists them
+    with pytest.raises(SystemExit):
+        reliability.main(["--out", str(tmp_path / "r.md"), "--controllers", "dcee+held"])
+    assert "dcee+edge" in capsys.readouterr().err

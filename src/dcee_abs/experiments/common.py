@@ -12,6 +12,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from ..errors import InputError
+
 
 def _ignore_interrupt() -> None:
     """A worker's start: Ctrl-C reaches the whole process group, and the main
@@ -164,6 +166,18 @@ def labelled_controller(label: str, variants: dict):
     from .. import make_controller
     name, settings = variants.get(label, (label, {}))
     return make_controller(name, **settings)
+
+
+def check_labels(ap: argparse.ArgumentParser, labels, variants: dict) -> None:
+    """Build each study label's controller once, before any worker starts: an
+    unknown label or a bad setting ends the study with one line (``ap.error``)
+    instead of a worker's traceback."""
+    for label in labels:
+        try:
+            labelled_controller(label, variants)
+        except InputError as e:
+            ap.error(f"--controllers {label}: {e} (or a study label: "
+                     f"{', '.join(sorted(variants))})")
 
 
 def workers_text(n: int) -> str:

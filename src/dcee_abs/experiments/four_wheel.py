@@ -14,7 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .. import simulate
-from .common import labelled_controller, run_parallel, study_parser, table, workers_text, write_lines
+from .common import check_labels, labelled_controller, run_parallel, study_parser, table, workers_text, write_lines
 
 ROADS = ("dry", "wet", "snow", "dry->wet@0.5s")
 CONTROLLERS = ("oracle", "dcee", "dcee-noguard", "rule")
@@ -70,6 +70,7 @@ def rows_of(got, controllers, seeds):
 def main(argv=None) -> int:
     ap = study_parser(__doc__, CONTROLLERS)
     args = ap.parse_args(argv)
+    check_labels(ap, args.controllers, VARIANTS)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)     # before the long part
     seeds = range(args.seeds)
     jobs = jobs_for(args.controllers, seeds)

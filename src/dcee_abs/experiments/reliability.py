@@ -29,7 +29,7 @@ from ..metrics import brake_bound
 from ..road import parse_road
 from ..faults import FaultySensors, parse_fault
 from ..sensors import SpeedSensors, ToothedWheelSensors
-from .common import labelled_controller, run_parallel, study_parser, table, workers_text, write_lines
+from .common import check_labels, labelled_controller, run_parallel, study_parser, table, workers_text, write_lines
 
 #: The faults of the matrix: the issue's examples, a 10 % bias on each signal,
 #: and the front wheel speed lost for good.
@@ -56,7 +56,10 @@ VARIANTS = {"dcee-untold": ("dcee", {"model_actuator": False}),
             # (0.9.19: the low-speed ceiling always, and never; from 0.9.19 to 0.9.20 on
             # by default only with a lagging told brake or toothed rings, since on always)
             "dcee+ceiling": ("dcee", {"low_speed_ceiling": True}),
-            "dcee-ceiling": ("dcee", {"low_speed_ceiling": False})}
+            "dcee-ceiling": ("dcee", {"low_speed_ceiling": False}),
+            # (0.9.23, opt-in: a belief held at the low-friction prior's sharp corner
+            # takes the wide prior; robustness.py has it too)
+            "dcee+edge": ("dcee", {"edge_widen": True})}
 #: Fault-free cases of the variants that differ from DCEE in some cases only (with
 #: the fault-free ideal runs they are set beside); no fault runs for them.
 ONLY_CASES = {"dcee-untold": ((None, "ideal"), (None, "hydraulic"), (TOOTHED, "hydraulic")),
@@ -157,6 +160,7 @@ def main(argv=None) -> int:
                     help="only this case (as in the table, for example 'toothed wheel "
                          "sensors'), with the fault-free ideal runs it is compared with")
     args = ap.parse_args(argv)
+    check_labels(ap, args.controllers, VARIANTS)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)     # before the long part
     seeds = range(args.seeds)
     jobs = jobs_for(args.controllers, seeds)

@@ -45,7 +45,7 @@ from ..control.dcee import (DEFAULT_RELATIVE_ROUGHENING, DEFAULT_ROUGHENING,
                            DEFAULT_SETTLED_ROUGHENING, HELD_PEAK_TIME, PAPER_SETTINGS as _OFF)
 from ..control.safety import LockGuard
 from . import where
-from .common import Journal, labelled_controller, run_parallel, table, workers_text, write_lines
+from .common import Journal, check_labels, labelled_controller, run_parallel, table, workers_text, write_lines
 
 #: The ice surface of the changing roads (peak friction 0.1).
 ICE_TEXT = "12,1.5,0.1,0.5"
@@ -168,6 +168,7 @@ def main(argv=None) -> int:
     ap.add_argument("--groups", nargs="+", choices=GROUPS, default=list(GROUPS))
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     args = ap.parse_args(argv)
+    check_labels(ap, args.controllers, VARIANTS)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)     # before the long part
     rs = roads(args.world, args.ice, args.groups)
     if not rs:
