@@ -87,7 +87,8 @@ HELD_PEAK_TIME = 0.05
 #: controller held wheels locked for seconds).
 PAPER_SETTINGS = {"guard": False, "wide_prior": False, "horizon_fraction": 0.0,
                   "brake_horizon": False, "low_friction_prior": False, "held_peak": None,
-                  "settle_time": None, "low_speed_ceiling": False, "collapse_ceiling": False}
+                  "settle_time": None, "low_speed_ceiling": False, "collapse_ceiling": False,
+                  "edge_widen": False}
 #: Speed above which the told brake's lag extends the prediction horizon [m/s] (15 km/h;
 #: below it the wheel's time constant is so short that predicting 12 ms took most of
 #: the 1 ms budget, and the stop has less than a metre to go on dry).
@@ -181,8 +182,10 @@ class DCEEController:
         curve that differs from the right one by 0.02 of friction at the held slip).
         The monitor's lines (B > 21, C > 1.5, D > 0.40) are those of the default
         priors: the paper's box and
-        :data:`~dcee_abs.estimation.prior.LOW_FRICTION_PRIOR`.  Off by default
-        (0.9.23, ``docs/robustness.md``).
+        :data:`~dcee_abs.estimation.prior.LOW_FRICTION_PRIOR`.  On by default since
+        0.9.24 (opt-in at 0.9.23; measured in ``docs/robustness.md``); it acts only
+        where the filter has both a low-friction and a wide prior, so not with
+        :data:`PAPER_SETTINGS` (which turns it off) nor with four brakes.
     gap_reset : (float, float) or None
         ``(g, T)``: when the chosen action's predicted force stays below its
         predicted peak by more than the fraction ``g`` for ``T`` seconds, the
@@ -429,7 +432,7 @@ class DCEEController:
                  settled_roughening=DEFAULT_SETTLED_ROUGHENING,
                  settled_relative_roughening=DEFAULT_SETTLED_RELATIVE_ROUGHENING,
                  settle_time: float | None = DEFAULT_SETTLE_TIME,
-                 keep_force_sign: bool = False, edge_widen: bool = False,
+                 keep_force_sign: bool = False, edge_widen: bool = True,
                  low_speed_ceiling: tuple[float, float] | bool | None = None,
                  collapse_ceiling: tuple[float, float] | bool | None = None) -> None:
         actions = np.asarray(actions, dtype=float)

@@ -58,7 +58,7 @@ VARIANTS = {"dcee-untold": ("dcee", {"model_actuator": False}),
             "dcee+ceiling": ("dcee", {"low_speed_ceiling": True}),
             "dcee-ceiling": ("dcee", {"low_speed_ceiling": False}),
             # (0.9.23, opt-in: a belief held at the low-friction prior's sharp corner
-            # takes the wide prior; robustness.py has it too)
+            # takes the wide prior, the default since 0.9.24; robustness.py has it too)
             "dcee+edge": ("dcee", {"edge_widen": True})}
 #: Fault-free cases of the variants that differ from DCEE in some cases only (with
 #: the fault-free ideal runs they are set beside); no fault runs for them.

@@ -104,8 +104,10 @@ VARIANTS = {"dcee-paper": ("dcee", dict(_OFF)),
             # this is 0.9.21's controller; one guard for the process, reset by each run)
             "dcee-raise": ("dcee", {"guard": LockGuard(release_raise=None)}),
             # (0.9.23, opt-in: a belief held at the low-friction prior's sharp corner
-            # takes the wide prior)
+            # takes the wide prior; the default since 0.9.24, so the same controller as
+            # dcee, and dcee-edge is 0.9.23's)
             "dcee+edge": ("dcee", {"edge_widen": True}),
+            "dcee-edge": ("dcee", {"edge_widen": False}),
             # (0.9.13: the D jitter floors halved, absolute 0.01 -> 0.005, relative
             # 1.5 % -> 0.75 %; docs/robustness.md)
             "dcee+dfloor0.5": ("dcee", {"roughening": _scaled(DEFAULT_ROUGHENING, 5, 0.5),
