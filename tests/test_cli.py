@@ -74,6 +74,8 @@ def test_parquet_time_series(tmp_path, capsys):
     (["--prior", "mixed"], "--prior is a DCEE setting"),
     (["--controller", "csp", "--guard"], "--guard is a DCEE setting"),
     (["--controller", "csp", "--no-low-friction-prior"], "--low-friction-prior is a DCEE setting"),
+    (["--surf", "wet"], "unrecognized arguments: --surf wet"),      # no abbreviations
+    (["--road-m", "0.5"], "unrecognized arguments: --road-m"),
 ])
 def test_bad_input_one_line_exit_2(argv, needle, capsys):
     assert main(["run", *argv]) == 2
@@ -184,6 +186,18 @@ def test_surface_grammar_equals_the_old_flags(road, flags, capsys):
     for timing in ("controller_step_us_median", "controller_step_us_p99"):
         grammar.pop(timing), old.pop(timing)
     assert grammar == old and grammar["surface"] == road
+
+
+def test_road_is_another_name_for_surface(capsys):
+    # (argparse's abbreviations read ``--road wet`` as ``--road-mu wet`` before 0.9.24)
+    common = ["run", "--controller", "csp", "--speed", "6", "--json"]
+    assert main([*common, "--road", "wet"]) == 0
+    road = json.loads(capsys.readouterr().out)
+    assert main([*common, "--surface", "wet"]) == 0
+    surface = json.loads(capsys.readouterr().out)
+    for timing in ("controller_step_us_median", "controller_step_us_p99"):
+        road.pop(timing), surface.pop(timing)
+    assert road == surface and road["surface"] == "wet"
 
 
 def test_surface_takes_a_chain(capsys):

@@ -40,7 +40,13 @@ RUN_JSON_KEYS = ("controller", "surface", "v0_mps", "v_stop_mps", "seed", "stop_
 
 
 class _Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line and exit 2."""
+    """An argument parser whose errors are one line and exit 2.  It takes no
+    abbreviated options: ``--road dry`` would otherwise be read as ``--road-mu dry``
+    and refused as a friction scale."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
 
     def error(self, message):  # noqa: D401 - argparse's hook
         raise InputError(message)
@@ -150,7 +156,7 @@ def _build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="one straight-line braking manoeuvre")
     run.add_argument("--controller", default="oracle",
                      help=f"brake controller: {', '.join(sorted(CONTROLLERS))} (default oracle)")
-    run.add_argument("--surface", metavar="ROAD", default=None,
+    run.add_argument("--surface", "--road", dest="surface", metavar="ROAD", default=None,
                      help="the road: dry, wet, snow, B,C,D,E, or changes such as "
                           "dry->wet@0.5s (time), dry->wet@9m (distance), "
                           "dry->wet@0.5s->snow@1.5s (default dry)")
