@@ -161,3 +161,21 @@ def test_a_belief_held_at_the_low_friction_corner_takes_the_wide_prior():
     assert not any(w for _, w in widened(edge=EdgeMonitor()))
     with pytest.raises(ValueError, match="edge"):
         RegularizedParticleFilter(jaguar_xj(), 100, edge=LostMonitor())
+
+
+def test_the_edge_monitor_s_lines_sit_at_the_default_priors_corner():
+    """The monitor's lines are read off the default priors (its docstring): B_min is
+    the paper box's top, so only the low-friction prior's stiff box lies beyond it;
+    C_min and D_min lie inside that stiff box, below its tops, so its corner is
+    reachable; and snow's belief (B 20, C 1.54, D 0.3) is short of the D line.  A
+    prior changed without the monitor fails here."""
+    from dcee_abs.estimation import EdgeMonitor, UniformPrior
+    from dcee_abs.estimation.prior import LOW_FRICTION_PRIOR
+    m, paper = EdgeMonitor(), UniformPrior()
+    assert m.B_min == paper.B[1]
+    stiff = [p for p in LOW_FRICTION_PRIOR.parts if p.B[0] >= paper.B[1]]
+    assert len(stiff) == 1
+    (box,) = stiff
+    assert box.C[0] < m.C_min < box.C[1] and box.D[0] < m.D_min < box.D[1]
+    assert box.B[1] > m.B_min
+    assert not m.update(20.0, 1.54, 0.30)
