@@ -295,7 +295,10 @@ def test_a_study_refuses_an_unknown_controller_label_in_one_line_before_any_run(
         err = capsys.readouterr().err.strip().splitlines()
         assert "--controllers dcee+nope: unknown controller 'dcee+nope'" in err[-1]
         assert not out.exists() and not out.with_suffix(".journal.jsonl").exists()
-    # the study labels themselves are known to the study that lists them
+    # the message names the study's labels: the fault matrix's own and the robustness
+    # study's, which it takes (one definition of each)
     with pytest.raises(SystemExit):
-        reliability.main(["--out", str(tmp_path / "r.md"), "--controllers", "dcee+held"])
-    assert "dcee+edge" in capsys.readouterr().err
+        reliability.main(["--out", str(tmp_path / "r.md"), "--controllers", "dcee+nope"])
+    err = capsys.readouterr().err
+    assert "dcee-untold" in err and "dcee+edge" in err and "dcee-raise" in err
+    assert reliability.VARIANTS["dcee+edge"] is robustness.VARIANTS["dcee+edge"]

@@ -24,11 +24,11 @@ from pathlib import Path
 import numpy as np
 
 from .. import jaguar_xj, simulate
-from ..estimation.prior import WORLD_PRIOR_E1
 from ..metrics import brake_bound
 from ..road import parse_road
 from ..faults import FaultySensors, parse_fault
 from ..sensors import SpeedSensors, ToothedWheelSensors
+from .robustness import VARIANTS as STUDY_LABELS
 from .common import check_labels, labelled_controller, run_parallel, study_parser, table, workers_text, write_lines
 
 #: The faults of the matrix: the issue's examples, a 10 % bias on each signal,
@@ -47,19 +47,16 @@ CLEAN_ROADS = ("dry", "wet", "snow", "dry->wet@0.5s")
 CLEAN_CASES = ((None, "ideal"), (None, "hydraulic"), (TOOTHED, "ideal"), (TOOTHED, "hydraulic"),
                (NO_BODY_SPEED, "ideal"))
 
-#: Controllers of the study by label: a registered name and its settings.
-VARIANTS = {"dcee-untold": ("dcee", {"model_actuator": False}),
+#: Controllers of the study by label: a registered name and its settings.  Every label
+#: of the robustness study (``dcee+edge``, ``dcee+wide-e1``, ``dcee+ceiling``, ...,
+#: written once there), and the fault matrix's own.
+VARIANTS = {**STUDY_LABELS,
+            "dcee-untold": ("dcee", {"model_actuator": False}),
             "dcee-fh": ("dcee", {"fault_handling": False}),
             "dcee-windows": ("dcee", {"ring_windows": True}),
-            # (0.9.17: the wide prior's E to 1, SPEC 11's world; robustness.py has it too)
-            "dcee+wide-e1": ("dcee", {"wide_prior": WORLD_PRIOR_E1}),
-            # (0.9.19: the low-speed ceiling always, and never; from 0.9.19 to 0.9.20 on
-            # by default only with a lagging told brake or toothed rings, since on always)
-            "dcee+ceiling": ("dcee", {"low_speed_ceiling": True}),
-            "dcee-ceiling": ("dcee", {"low_speed_ceiling": False}),
-            # (0.9.23, opt-in: a belief held at the low-friction prior's sharp corner
-            # takes the wide prior, the default since 0.9.24; robustness.py has it too)
-            "dcee+edge": ("dcee", {"edge_widen": True})}
+            # (0.9.19: the low-speed ceiling never; from 0.9.19 to 0.9.20 on by default
+            # only with a lagging told brake or toothed rings, since on always)
+            "dcee-ceiling": ("dcee", {"low_speed_ceiling": False})}
 #: Fault-free cases of the variants that differ from DCEE in some cases only (with
 #: the fault-free ideal runs they are set beside); no fault runs for them.
 ONLY_CASES = {"dcee-untold": ((None, "ideal"), (None, "hydraulic"), (TOOTHED, "hydraulic")),
