@@ -1,6 +1,7 @@
 """Brake actuators: the ideal one passes the command; the hydraulic one has the
 closed-form response of a dead time, a first-order lag and a rate limit."""
 
+import copy
 import math
 
 import numpy as np
@@ -76,6 +77,36 @@ def test_the_hydraulic_torque_stays_between_its_commands(commands, tau, dead, ra
     out = _response(HydraulicBrake(tau=tau, dead=dead, rate=rate), commands)
     assert np.all(np.isfinite(out))
     assert np.all(out >= -1e-9) and np.all(out <= max(commands) + 1e-9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(0, 3000), min_size=0, max_size=30),
+       st.lists(st.floats(0, 3000), min_size=1, max_size=7),
+       st.integers(1, 14), st.floats(1e-3, 0.05), st.floats(0, 0.01),
+       st.sampled_from([1e3, 3e4, math.inf]))
+def test_a_preview_is_the_command_applied_to_a_copy(history, candidates, periods, tau,
+                                                    dead, rate):
+    """What ``preview`` says a held command gives in its ``periods``-th period is what
+    the same brake gives when that command is applied ``periods`` times, for one
+    command and for an array of them at once; the brake itself is left as it was."""
+    brake = HydraulicBrake(tau=tau, dead=dead, rate=rate)
+    brake.reset(DT, 3000.0)
+    for c in history:
+        brake.apply(c)
+    state = (brake.torque, list(brake._queue))
+    expected = []
+    for c in candidates:
+        twin = copy.deepcopy(brake)
+        for _ in range(periods):
+            got = twin.apply(c)
+        expected.append(got)
+        assert brake.preview(c, periods) == pytest.approx(got, rel=1e-12, abs=1e-9)
+    assert brake.preview(np.array(candidates), periods) == pytest.approx(expected, rel=1e-12,
+                                                                         abs=1e-9)
+    assert (brake.torque, list(brake._queue)) == state
+    ideal = IdealBrake()
+    ideal.reset(DT, 3000.0)
+    assert list(ideal.preview(np.array(candidates), periods)) == candidates
 
 
 @pytest.mark.parametrize("text,expected", [

@@ -807,7 +807,7 @@ class DCEEController:
         (after the brake's dead time), from the brake's present state [N m]."""
         if isinstance(self._brake, IdealBrake):
             return commands                  # (the torque is the command: no copy per candidate)
-        return np.array([self._brake.preview(c, self._arrival) for c in commands])
+        return self._brake.preview(commands, self._arrival)
 
     def _watch_gap(self, t: float, F_bar: float, F_star_bar: float, sub: np.ndarray) -> None:
         if self.gap_reset is None or not self.retrogressive:

@@ -26,6 +26,8 @@ import math
 from collections import deque
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from ..errors import InputError
 
 
@@ -44,10 +46,12 @@ class IdealBrake:
         self.torque = float(command)
         return self.torque
 
-    def preview(self, command: float, periods: int = 1) -> float:
-        """The torque [N m] ``command``, held from now, gives in the ``periods``-th
-        period; the brake's state is left as it is."""
-        return float(command)
+    def preview(self, command, periods: int = 1):
+        """The torque [N m] ``command`` (a float, or an array of candidates) [N m],
+        held from now, gives in the ``periods``-th period; the brake's state is left
+        as it is.  The command itself (an array: a copy)."""
+        c = np.array(command, dtype=float)
+        return float(c) if c.ndim == 0 else c
 
     def describe(self) -> str:
         return "ideal"
@@ -97,26 +101,40 @@ class HydraulicBrake:
 
     def apply(self, command: float) -> float:
         """The mean torque [N m] over this period for ``command`` [N m] (module doc)."""
-        self._queue.append(float(command))
-        mean, self.torque = self._period(self._queue, self.torque)
-        return mean
-
-    def preview(self, command: float, periods: int = 1) -> float:
-        """The mean torque [N m] that ``command``, held from now, gives in the
-        ``periods``-th period; the brake's state is left as it is."""
-        queue, y, mean = deque(self._queue, maxlen=self._queue.maxlen), self.torque, 0.0
-        for _ in range(periods):
-            queue.append(float(command))
-            mean, y = self._period(queue, y)
-        return mean
-
-    def _period(self, queue, y: float) -> tuple[float, float]:
-        """``(mean torque over the period, lag state at its end)`` [N m]: ``queue`` holds
-        the commands k - n - 1 ... k (n whole periods of dead time), ``y`` the lag state."""
-        x = (1.0 - self._fraction) * queue[1] + self._fraction * queue[0]   # delayed, period mean
+        q = self._queue
+        q.append(float(command))
+        # (q holds the commands k - n - 1 ... k, n whole periods of dead time)
+        x = (1.0 - self._fraction) * q[1] + self._fraction * q[0]   # delayed, period mean
+        y = self.torque
         target = x + (y - x) * self._decay               # exact lag over the period
-        y_next = y + min(max(target - y, -self._step), self._step)
-        return 0.5 * (y + y_next), y_next
+        self.torque = y + min(max(target - y, -self._step), self._step)
+        return 0.5 * (y + self.torque)
+
+    def preview(self, command, periods: int = 1):
+        """The mean torque [N m] that ``command`` (a float, or an array of candidates)
+        [N m], held from now, gives in the ``periods``-th period; the brake's state is
+        left as it is.
+
+        The periods before the command reaches the lag (its dead time) are the same
+        for every candidate and are stepped once; an array of candidates is stepped
+        together from there (a float or an array, as ``command``)."""
+        c = np.array(command, dtype=float)
+        f = self._fraction
+        # the queue as (held command [N m], share of the new command [-]) pairs
+        queue = deque(((q, 0.0) for q in self._queue), maxlen=self._queue.maxlen)
+        y, mean = self.torque, 0.0
+        for _ in range(periods):
+            queue.append((0.0, 1.0))
+            (a0, b0), (a1, b1) = queue[0], queue[1]
+            x = (1.0 - f) * a1 + f * a0
+            share = (1.0 - f) * b1 + f * b0
+            if share > 0.0:
+                x = x + share * c
+            target = x + (y - x) * self._decay
+            y_next = y + np.clip(target - y, -self._step, self._step)
+            mean, y = 0.5 * (y + y_next), y_next
+        mean = np.broadcast_to(mean, c.shape)
+        return float(mean) if c.ndim == 0 else np.array(mean)
 
     def describe(self) -> str:
         return f"hydraulic:tau={self.tau:g},dead={self.dead:g},rate={self.rate:g}"
