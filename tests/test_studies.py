@@ -35,6 +35,23 @@ def test_the_fault_matrix_writes_one_row_per_case(tmp_path, monkeypatch):
             assert r[6] == "-"
 
 
+def test_the_fault_matrix_runs_one_brake_alone(tmp_path, monkeypatch):
+    monkeypatch.setattr(reliability, "FAULTS", ("zero:omega_r@0.3",))
+    monkeypatch.setattr(reliability, "FAULT_ROADS", ("dry",))
+    monkeypatch.setattr(reliability, "CLEAN_ROADS", ("dry",))
+    out = tmp_path / "h.md"
+    assert reliability.main(["--out", str(out), "--seeds", "1", "--controllers", "bisection",
+                             "--workers", "1", "--brake", "hydraulic"]) == 0
+    text = out.read_text()
+    assert "--controllers bisection --brake hydraulic`" in text
+    assert "3 runs" in text          # the two hydraulic rows and the ideal run they are over
+    rows = [line.split(" | ") for line in text.splitlines() if line.startswith("| bisection")]
+    # the ideal fault-free row the others are over, then the hydraulic rows alone
+    assert [(r[1], r[2]) for r in rows] == [("none", "ideal"), ("none", "hydraulic"),
+                                            ("toothed wheel sensors", "hydraulic")]
+    assert all(r[7] != "-" for r in rows[1:])
+
+
 def test_the_robustness_study_lists_every_run_that_does_not_stop():
     from dcee_abs.experiments.robustness import unstopped_lines
     rs = [("world", "20,1.9,0.08,-7", 20.0), ("paper", "dry", 20.0)]
