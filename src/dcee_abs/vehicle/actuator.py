@@ -119,22 +119,27 @@ class HydraulicBrake:
         for every candidate and are stepped once; an array of candidates is stepped
         together from there (a float or an array, as ``command``)."""
         c = np.array(command, dtype=float)
-        f = self._fraction
-        # the queue as (held command [N m], share of the new command [-]) pairs
-        queue = deque(((q, 0.0) for q in self._queue), maxlen=self._queue.maxlen)
+        f, decay, step = self._fraction, self._decay, self._step
+        # After k + 1 periods the queue is the commands held followed by k + 1 new
+        # ones, of which it keeps the last ``maxlen``: entry j is held[drop + j], or
+        # the new command once that index passes the held ones.
+        held = list(self._queue)
+        n, keep = len(held), self._queue.maxlen
         y, mean = self.torque, 0.0
-        for _ in range(periods):
-            queue.append((0.0, 1.0))
-            (a0, b0), (a1, b1) = queue[0], queue[1]
-            x = (1.0 - f) * a1 + f * a0
-            share = (1.0 - f) * b1 + f * b0
-            if share > 0.0:
-                x = x + share * c
-            target = x + (y - x) * self._decay
-            y_next = y + np.clip(target - y, -self._step, self._step)
+        for k in range(periods):
+            i = max(n + k + 1 - keep, 0)                # held index of the queue's first entry
+            if i + 1 < n:                    # the same for every candidate: one float
+                x = (1.0 - f) * held[i + 1] + f * held[i]
+                target = x + (y - x) * decay
+                y_next = y + min(max(target - y, -step), step)
+            else:                            # the new command has reached the lag
+                x = (1.0 - f) * c + f * (held[i] if i < n else c)
+                target = x + (y - x) * decay
+                y_next = y + np.clip(target - y, -step, step)
             mean, y = 0.5 * (y + y_next), y_next
-        mean = np.broadcast_to(mean, c.shape)
-        return float(mean) if c.ndim == 0 else np.array(mean)
+        if c.ndim == 0:
+            return float(mean)
+        return mean if np.ndim(mean) else np.full(c.shape, mean)
 
     def describe(self) -> str:
         return f"hydraulic:tau={self.tau:g},dead={self.dead:g},rate={self.rate:g}"
