@@ -180,6 +180,30 @@ def test_on_a_sharp_world_curve_repeated_resets_take_the_wide_prior_within_a_sec
 
 
 @pytest.mark.slow
+def test_on_a_sharp_world_curve_two_resets_at_the_start_take_the_wide_prior():
+    """B 21.5, C 1.85, E -14.6 (peak slip 0.025), seed 0: the paper's box cannot hold the
+    curve, and at 0.9.24 five resets in the first 0.35 s came before the fourth within
+    a second took the wide prior (1.279 of the oracle's distance in
+    ``robustness_world200_0.9.24``).  With ``start_widen`` the second reset takes it,
+    and the stop is shorter; on dry no two resets come that early and nothing changes
+    (docs/robustness.md, 0.9.25)."""
+    sharp = "21.4613,1.84502,1.14154,-14.6381"
+    out = {}
+    for start in (True, False):
+        for road in (sharp, "dry"):
+            r = simulate(make_controller("dcee", start_widen=start), road, 20.0, seed=0)
+            m = r.metrics
+            assert m.stopped and m.wheel_lock_longest_s <= 0.1, (start, road)
+            widened = r.signals["est_diag_widened"]
+            out[start, road] = (m.stop_distance_m,
+                                r.signals["time"][int(np.argmax(widened > 0))]
+                                if widened.max() > 0 else None)
+    assert out[True, sharp][1] < 0.25 < out[False, sharp][1]
+    assert out[True, sharp][0] < out[False, sharp][0]
+    assert out[True, "dry"] == out[False, "dry"]
+
+
+@pytest.mark.slow
 def test_on_a_sharp_world_curve_the_collapse_ceiling_shortens_the_stop():
     """B 24.8, C 1.89, E -9.1 (peak slip 0.024; twice past it the curve keeps 0.6 of its
     peak), seeds 0 and 1: without the collapse ceiling DCEE's +400 N m steps took the

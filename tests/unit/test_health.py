@@ -102,6 +102,46 @@ def test_four_resets_within_a_second_take_the_wide_prior():
         _widened_after([1], widen_resets=1)
 
 
+def test_two_resets_at_the_start_take_the_wide_prior():
+    """``start_widen=(2, 0.5)``: within the first 0.5 s (500 updates) the second reset
+    takes the wide prior; later two resets in a second do not, nor do two early ones
+    without it; bad settings are named."""
+    w = _widened_after([100, 300], start_widen=(2, 0.5))
+    assert w[300] == 1.0 and w[299] == 0.0          # at the update after the second
+    assert _widened_after([100, 300]).max() == 0.0
+    assert _widened_after([100, 600], start_widen=(2, 0.5)).max() == 0.0   # the 2nd late
+    assert _widened_after([700, 900], start_widen=(2, 0.5)).max() == 0.0
+    assert _widened_after([100, 200, 300], start_widen=(3, 0.5))[300] == 1.0
+    assert _widened_after([100, 200], start_widen=(3, 0.5)).max() == 0.0
+    # with no count at all there is nothing to start earlier
+    assert _widened_after([100, 300], start_widen=(2, 0.5), widen_resets=None).max() == 0.0
+    for bad in [(1, 0.5), (2, 0.0), (2.5, 0.5), (True, 0.5), (2, math.inf), "2,0.5"]:
+        with pytest.raises(ValueError, match="start_widen"):
+            _widened_after([1], start_widen=bad)
+
+
+def test_dcee_passes_its_start_rule_to_the_filter():
+    """DCEE's default is (2, 0.5); the paper's settings and ``start_widen=False`` have
+    none; a bad setting is named."""
+    from dcee_abs.control.base import ControlContext
+    from dcee_abs.control.dcee import DEFAULT_START_WIDEN, PAPER_SETTINGS
+    from dcee_abs.vehicle import VehicleParams
+    veh = VehicleParams()
+
+    def filter_of(c):
+        c.reset(ControlContext(veh, 1e-3, veh.brake_torque_max, np.random.default_rng(0)))
+        return c.filter
+
+    assert DEFAULT_START_WIDEN == (2, 0.5)
+    assert filter_of(DCEEController(particles=100)).start_widen == (2, 0.5)
+    assert filter_of(DCEEController(particles=100, start_widen=(3, 0.2))).start_widen == (3, 0.2)
+    assert filter_of(DCEEController(particles=100, start_widen=False)).start_widen is None
+    assert filter_of(DCEEController(particles=100, **PAPER_SETTINGS)).start_widen is None
+    assert "2 resets in the first 0.5 s" in DCEEController().describe()
+    with pytest.raises(ValueError, match="start_widen"):
+        DCEEController(start_widen=(1, 0.5))
+
+
 def test_the_low_friction_prior_s_resets_count_anew():
     """The switch to the low-friction prior is itself a reset and starts a new count:
     three resets before it and one after do not widen; four after do."""

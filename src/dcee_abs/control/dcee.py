@@ -40,7 +40,7 @@ from ..estimation.model import STEP_RATIO_BELOW, check_substep_settings
 from ..estimation.particles import COL
 from ..estimation.prior import (LOW_FRICTION_PRIOR, PRIORS, WORLD_PRIOR, WORLD_PRIOR_E1,
                                 MixturePrior, named_prior)
-from ..estimation.rpf import check_particle_count
+from ..estimation.rpf import check_particle_count, check_start_widen
 from ..estimation.ring import RingHistory
 from ..paper import DCEE_M, DCEE_SIGMA_F
 from ..road._kernels import slip
@@ -73,6 +73,9 @@ DEFAULT_GAP_RESET = (0.15, 0.05)
 #: How long the belief must be held at the low-friction prior's sharp corner before
 #: ``edge_widen`` takes the wide prior [s].
 EDGE_TIME = 0.2
+#: ``start_widen``: (resets [-], within the first seconds of the stop [s]) that take
+#: the wide prior (see docs/robustness.md, 0.9.25).
+DEFAULT_START_WIDEN = (2, 0.5)
 #: Prediction horizon: (fraction of the believed peak slip, most periods) (see
 #: ``horizon_fraction``, docs/dcee.md).
 DEFAULT_HORIZON = (0.25, 10)
@@ -88,7 +91,7 @@ HELD_PEAK_TIME = 0.05
 PAPER_SETTINGS = {"guard": False, "wide_prior": False, "horizon_fraction": 0.0,
                   "brake_horizon": False, "low_friction_prior": False, "held_peak": None,
                   "settle_time": None, "low_speed_ceiling": False, "collapse_ceiling": False,
-                  "edge_widen": False}
+                  "edge_widen": False, "start_widen": False}
 #: Speed above which the told brake's lag extends the prediction horizon [m/s] (15 km/h;
 #: below it the wheel's time constant is so short that predicting 12 ms took most of
 #: the 1 ms budget, and the stop has less than a metre to go on dry).
@@ -186,6 +189,16 @@ class DCEEController:
         0.9.24 (opt-in at 0.9.23; measured in ``docs/robustness.md``); it acts only
         where the filter has both a low-friction and a wide prior, so not with
         :data:`PAPER_SETTINGS` (which turns it off) nor with four brakes.
+    start_widen : (int, float) or bool
+        ``(n, T)``: within the first ``T`` seconds [s] of the stop, ``n`` [-]
+        retrogressive resets already take the wide prior, where after that it
+        takes four in a second (``RegularizedParticleFilter(start_widen=...)``).
+        True (the default since 0.9.25): :data:`DEFAULT_START_WIDEN`; False: only
+        the four (:data:`PAPER_SETTINGS`, which has no wide prior anyway).  On a
+        curve the paper's box cannot hold (C near 2, peaking at a slip of 0.025)
+        the first 0.4 s went on four or five resets before the wide prior came;
+        on the paper's roads and after a change of road no two resets come that
+        early (measured in ``docs/robustness.md``, 0.9.25).
     gap_reset : (float, float) or None
         ``(g, T)``: when the chosen action's predicted force stays below its
         predicted peak by more than the fraction ``g`` for ``T`` seconds, the
@@ -433,6 +446,7 @@ class DCEEController:
                  settled_relative_roughening=DEFAULT_SETTLED_RELATIVE_ROUGHENING,
                  settle_time: float | None = DEFAULT_SETTLE_TIME,
                  keep_force_sign: bool = False, edge_widen: bool = True,
+                 start_widen: tuple[int, float] | bool = True,
                  low_speed_ceiling: tuple[float, float] | bool | None = None,
                  collapse_ceiling: tuple[float, float] | bool | None = None) -> None:
         actions = np.asarray(actions, dtype=float)
@@ -512,6 +526,10 @@ class DCEEController:
         self.held_peak = None if held_peak is None else float(held_peak)
         self.keep_force_sign = bool(keep_force_sign)
         self.edge_widen = bool(edge_widen)
+        if start_widen is True:
+            start_widen = DEFAULT_START_WIDEN
+        self.start_widen = (None if start_widen is False or start_widen is None
+                            else check_start_widen(start_widen))
         if low_speed_ceiling is True or low_speed_ceiling is None:
             low_speed_ceiling = DEFAULT_LOW_SPEED_CEILING
         if low_speed_ceiling is not False:
@@ -552,6 +570,9 @@ class DCEEController:
                 + (", only curves that brake to a locked wheel" if self.keep_force_sign else "")
                 + (", the wide prior for a belief held at the low-friction prior's sharp "
                    "corner" if self.edge_widen else "")
+                + ("" if self.start_widen is None else
+                   f", the wide prior after {self.start_widen[0]} resets in the first "
+                   f"{self.start_widen[1]:g} s")
                 + ("" if self.low_speed_ceiling is None else
                    (", at every speed" if math.isinf(self.low_speed_ceiling[1]) else
                     f", below {self.low_speed_ceiling[1]:g} m/s")
@@ -610,7 +631,7 @@ class DCEEController:
             regulariser=_regulariser(self.roughening, self.relative_roughening),
             settled_regulariser=None if self.settled is None else _regulariser(*self.settled),
             settle_time=0.0 if self.settle_time is None else self.settle_time,
-            keep_force_sign=self.keep_force_sign,
+            keep_force_sign=self.keep_force_sign, start_widen=self.start_widen,
             edge=EdgeMonitor(steps=max(round(EDGE_TIME / context.dt), 1)) if self.edge_widen
             else None,
             ring=RingHistory(context.dt) if (self.ring_windows and self.faults is not None

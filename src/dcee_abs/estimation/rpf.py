@@ -138,6 +138,19 @@ def _free_rolling_centre(y0: np.ndarray, R: float) -> np.ndarray:
     return out
 
 
+def check_start_widen(value) -> tuple[int, float]:
+    """``start_widen`` checked: ``(n, T)`` with an integer ``n >= 2`` and ``T > 0`` [s]."""
+    try:
+        n, T = value
+        ok = (not isinstance(n, bool) and int(n) == n and n >= 2
+              and float(T) > 0 and math.isfinite(float(T)))
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise ValueError(f"start_widen {value!r} must be (resets >= 2, seconds > 0) or None")
+    return int(n), float(T)
+
+
 class RegularizedParticleFilter:
     """Joint estimation of ``[U, omega_f, omega_r]`` and ``[B, C, D, E]``.
 
@@ -219,6 +232,15 @@ class RegularizedParticleFilter:
         counted, and the count starts again under it.  None: off.
     widen_window : float
         The time those resets must come within [s].
+    start_widen : (int, float) or None
+        ``(n, T)``: with a ``wide_prior``, within the first ``T`` seconds of the run
+        already ``n`` retrogressive resets take it (``n`` >= 2; ``widen_resets``
+        counting them as it does).  At the start the first prior has only just
+        been drawn; one that cannot hold the curve at all (the paper's box and a
+        curve with C near 2, peaking at a slip of 0.025) is reset four or five
+        times in 0.4 s before ``widen_resets`` takes the wide prior, while on the
+        paper's roads no two resets come that early (0.9.25, ``docs/robustness.md``).
+        A road that changes later is not the start.  None (default): off.
     settled_regulariser : GaussianKernelRegulariser or None
         The regulariser of a settled belief: used in place of ``regulariser``
         once ``settle_time`` has passed since the start, the last retrogressive
@@ -257,6 +279,7 @@ class RegularizedParticleFilter:
                  gate: float | None = 6.0, gate_run: int = 3,
                  ring: RingHistory | None = None,
                  widen_resets: int | None = 4, widen_window: float = 1.0,
+                 start_widen: tuple[int, float] | None = None,
                  settled_regulariser=None, settle_time: float = 0.5,
                  keep_force_sign: bool = False) -> None:
         check_particle_count(n)
@@ -315,6 +338,9 @@ class RegularizedParticleFilter:
             raise ValueError(f"widen_window {widen_window!r} s must be > 0 and finite")
         self.widen_resets = None if widen_resets is None else int(widen_resets)
         self._reset_span = max(1, round(widen_window / dt))     # updates
+        self.start_widen = None if start_widen is None else check_start_widen(start_widen)
+        self._start_span = (0 if start_widen is None
+                            else max(1, round(self.start_widen[1] / dt)))   # updates
         self._active_prior = self.prior
         self.particles: ParticleSet | None = None
         self._post: Posterior | None = None
@@ -448,13 +474,16 @@ class RegularizedParticleFilter:
 
     def _count_reset(self) -> None:
         """Take the wide prior (at the next update) once ``widen_resets`` resets have
-        come within ``widen_window``: no belief the prior holds lasts, so the road is
-        outside it."""
+        come within ``widen_window``, or ``start_widen``'s count within its first
+        seconds: no belief the prior holds lasts, so the road is outside it."""
         if self.widen_resets is None or self.wide_prior is None:
             return
         self._reset_at = [k for k in self._reset_at if self._k - k < self._reset_span]
         self._reset_at.append(self._k)
-        if len(self._reset_at) >= self.widen_resets and self._active_prior is not self.wide_prior:
+        need = self.widen_resets
+        if self.start_widen is not None and self._k < self._start_span:
+            need = min(need, self.start_widen[0])
+        if len(self._reset_at) >= need and self._active_prior is not self.wide_prior:
             self._widen = True
 
     def request_reset(self) -> None:

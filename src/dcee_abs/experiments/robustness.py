@@ -108,6 +108,8 @@ VARIANTS = {"dcee-paper": ("dcee", dict(_OFF)),
             # dcee, and dcee-edge is 0.9.23's)
             "dcee+edge": ("dcee", {"edge_widen": True}),
             "dcee-edge": ("dcee", {"edge_widen": False}),
+            # 0.9.24's controller: the wide prior only after four resets in a second
+            "dcee-start": ("dcee", {"start_widen": False}),
             # (0.9.13: the D jitter floors halved, absolute 0.01 -> 0.005, relative
             # 1.5 % -> 0.75 %; docs/robustness.md)
             "dcee+dfloor0.5": ("dcee", {"roughening": _scaled(DEFAULT_ROUGHENING, 5, 0.5),
