@@ -17,6 +17,23 @@ def _run(road, v0=20.0, seed=0):
     return simulate(make_controller("dcee"), road, v0, seed=seed)
 
 
+def _widened_by(setting, values, roads):
+    """``{(value, road): (stop distance [m], time the wide prior was first taken [s] or
+    None)}`` of DCEE with ``setting=value`` from 20 m/s, seed 0; each run must stop
+    without a lock over 0.1 s."""
+    out = {}
+    for value in values:
+        for road in roads:
+            r = simulate(make_controller("dcee", **{setting: value}), road, 20.0, seed=0)
+            m = r.metrics
+            assert m.stopped and m.wheel_lock_longest_s <= 0.1, (value, road)
+            widened = r.signals["est_diag_widened"]
+            out[value, road] = (m.stop_distance_m,
+                                float(r.signals["time"][int(np.argmax(widened > 0))])
+                                if widened.max() > 0 else None)
+    return out
+
+
 def test_dcee_dry_stop_no_lock_within_five_percent():
     m = _run("dry").metrics
     assert m.stopped and m.wheel_lock_s == 0.0
@@ -188,16 +205,7 @@ def test_on_a_sharp_world_curve_two_resets_at_the_start_take_the_wide_prior():
     and the stop is shorter; on dry no two resets come that early and nothing changes
     (docs/robustness.md, 0.9.25)."""
     sharp = "21.4613,1.84502,1.14154,-14.6381"
-    out = {}
-    for start in (True, False):
-        for road in (sharp, "dry"):
-            r = simulate(make_controller("dcee", start_widen=start), road, 20.0, seed=0)
-            m = r.metrics
-            assert m.stopped and m.wheel_lock_longest_s <= 0.1, (start, road)
-            widened = r.signals["est_diag_widened"]
-            out[start, road] = (m.stop_distance_m,
-                                r.signals["time"][int(np.argmax(widened > 0))]
-                                if widened.max() > 0 else None)
+    out = _widened_by("start_widen", (True, False), (sharp, "dry"))
     assert out[True, sharp][1] < 0.25 < out[False, sharp][1]
     assert out[True, sharp][0] < out[False, sharp][0]
     assert out[True, "dry"] == out[False, "dry"]
@@ -248,13 +256,7 @@ def test_a_belief_held_at_the_low_friction_corner_takes_the_wide_prior_and_stops
     shorter; on snow, whose belief stays inside the first prior's stiffness, nothing
     changes (docs/robustness.md, 0.9.23)."""
     sharp = "28.3172,1.90194,0.541506,-4.19009"
-    out = {}
-    for edge in (False, True):
-        for road in (sharp, "snow"):
-            r = simulate(make_controller("dcee", edge_widen=edge), road, 20.0, seed=0)
-            m = r.metrics
-            assert m.stopped and m.wheel_lock_longest_s <= 0.1, (edge, road)
-            out[edge, road] = (m.stop_distance_m, r.signals["est_diag_widened"][-1])
-    assert out[True, sharp][1] == 1.0 and out[False, sharp][1] == 0.0
+    out = _widened_by("edge_widen", (False, True), (sharp, "snow"))
+    assert out[True, sharp][1] is not None and out[False, sharp][1] is None
     assert out[True, sharp][0] < out[False, sharp][0]
     assert out[True, "snow"] == out[False, "snow"]
