@@ -73,8 +73,8 @@ DEFAULT_GAP_RESET = (0.15, 0.05)
 #: How long the belief must be held at the low-friction prior's sharp corner before
 #: ``edge_widen`` takes the wide prior [s].
 EDGE_TIME = 0.2
-#: ``start_widen``: (resets [-], within the first seconds of the stop [s]) that take
-#: the wide prior (see docs/robustness.md, 0.9.25).
+#: ``start_widen``: (resets [-], within the first seconds after the filter starts [s])
+#: that take the wide prior (see docs/robustness.md, 0.9.25).
 DEFAULT_START_WIDEN = (2, 0.5)
 #: Prediction horizon: (fraction of the believed peak slip, most periods) (see
 #: ``horizon_fraction``, docs/dcee.md).
@@ -190,8 +190,9 @@ class DCEEController:
         where the filter has both a low-friction and a wide prior, so not with
         :data:`PAPER_SETTINGS` (which turns it off) nor with four brakes.
     start_widen : (int, float) or bool
-        ``(n, T)``: within the first ``T`` seconds [s] of the stop, ``n`` [-]
-        retrogressive resets already take the wide prior, where after that it
+        ``(n, T)``: within the first ``T`` seconds [s] after the filter starts (the
+        stop's first measurement, or a restart when the fault handling finds a
+        bias), ``n`` [-] retrogressive resets already take the wide prior, where after that it
         takes four in a second (``RegularizedParticleFilter(start_widen=...)``).
         True (the default since 0.9.25): :data:`DEFAULT_START_WIDEN`; False: only
         the four (:data:`PAPER_SETTINGS`, which has no wide prior anyway).  On a

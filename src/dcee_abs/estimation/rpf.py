@@ -233,8 +233,10 @@ class RegularizedParticleFilter:
     widen_window : float
         The time those resets must come within [s].
     start_widen : (int, float) or None
-        ``(n, T)``: with a ``wide_prior``, within the first ``T`` seconds of the run
-        already ``n`` retrogressive resets take it (``n`` >= 2; ``widen_resets``
+        ``(n, T)``: with a ``wide_prior``, within the first ``T`` seconds after the
+        filter starts (:meth:`reset`: the first measurement, or a restart, as DCEE's
+        fault handling makes when it finds a bias) already ``n`` retrogressive resets
+        take it (``n`` >= 2; ``widen_resets``
         counting them as it does).  At the start the first prior has only just
         been drawn; one that cannot hold the curve at all (the paper's box and a
         curve with C near 2, peaking at a slip of 0.025) is reset four or five

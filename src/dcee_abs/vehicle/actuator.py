@@ -105,10 +105,8 @@ class HydraulicBrake:
         q.append(float(command))
         # (q holds the commands k - n - 1 ... k, n whole periods of dead time)
         x = (1.0 - self._fraction) * q[1] + self._fraction * q[0]   # delayed, period mean
-        y = self.torque
-        target = x + (y - x) * self._decay               # exact lag over the period
-        self.torque = y + min(max(target - y, -self._step), self._step)
-        return 0.5 * (y + self.torque)
+        mean, self.torque = self._lag(x, self.torque)
+        return mean
 
     def preview(self, command, periods: int = 1):
         """The mean torque [N m] that ``command`` (a float, or an array of candidates)
@@ -119,9 +117,9 @@ class HydraulicBrake:
         for every candidate and are stepped once; an array of candidates is stepped
         together from there (a float or an array, as ``command``)."""
         c = np.array(command, dtype=float)
-        f, decay, step = self._fraction, self._decay, self._step
+        f = self._fraction
         # After k + 1 periods the queue is the commands held followed by k + 1 new
-        # ones, of which it keeps the last ``maxlen``: entry j is held[drop + j], or
+        # ones, of which it keeps the last ``maxlen``: its entry j is held[i + j], or
         # the new command once that index passes the held ones.
         held = list(self._queue)
         n, keep = len(held), self._queue.maxlen
@@ -130,16 +128,25 @@ class HydraulicBrake:
             i = max(n + k + 1 - keep, 0)                # held index of the queue's first entry
             if i + 1 < n:                    # the same for every candidate: one float
                 x = (1.0 - f) * held[i + 1] + f * held[i]
-                target = x + (y - x) * decay
-                y_next = y + min(max(target - y, -step), step)
             else:                            # the new command has reached the lag
                 x = (1.0 - f) * c + f * (held[i] if i < n else c)
-                target = x + (y - x) * decay
-                y_next = y + np.clip(target - y, -step, step)
-            mean, y = 0.5 * (y + y_next), y_next
+            mean, y = self._lag(x, y)
         if c.ndim == 0:
             return float(mean)
         return mean if np.ndim(mean) else np.full(c.shape, mean)
+
+    def _lag(self, x, y):
+        """``(mean torque over the period, lag state at its end)`` [N m]: the delayed
+        command ``x`` held over one period from the lag state ``y`` (floats, or arrays
+        of candidates): the exact first-order response, then the rate limit."""
+        target = x + (y - x) * self._decay               # exact lag over the period
+        change = target - y
+        if isinstance(change, float):
+            change = min(max(change, -self._step), self._step)
+        else:
+            change = np.clip(change, -self._step, self._step)
+        y_next = y + change
+        return 0.5 * (y + y_next), y_next
 
     def describe(self) -> str:
         return f"hydraulic:tau={self.tau:g},dead={self.dead:g},rate={self.rate:g}"
