@@ -115,6 +115,13 @@ def test_two_resets_at_the_start_take_the_wide_prior():
     assert _widened_after([100, 200], start_widen=(3, 0.5)).max() == 0.0
     # with no count at all there is nothing to start earlier
     assert _widened_after([100, 300], start_widen=(2, 0.5), widen_resets=None).max() == 0.0
+    # not while the low-friction prior's count runs (here it runs from the first update
+    # and takes that prior at update 200); under that prior the rule acts again
+    low = dict(low_friction_prior=LOW, low_friction_D=10.0, low_friction_time=0.2)
+    assert _widened_after([50, 100], start_widen=(2, 0.5), **low).max() == 0.0
+    w = _widened_after([50, 100, 300, 400], start_widen=(2, 0.5), **low)
+    assert w.max() == 1.0 and w[:399].max() == 0.0       # at the second under that prior
+    assert _widened_after([50, 100, 300, 400], **low).max() == 0.0
     for bad in [(1, 0.5), (2, 0.0), (2.5, 0.5), (True, 0.5), (2, math.inf), "2,0.5"]:
         with pytest.raises(ValueError, match="start_widen"):
             _widened_after([1], start_widen=bad)

@@ -199,7 +199,8 @@ class DCEEController:
         curve the paper's box cannot hold (C near 2, peaking at a slip of 0.025)
         the first 0.4 s went on four or five resets before the wide prior came;
         on the paper's roads and after a change of road no two resets come that
-        early (measured in ``docs/robustness.md``, 0.9.25).
+        early.  Not while the low-friction prior is about to be taken (measured
+        in ``docs/robustness.md``, 0.9.25).
     gap_reset : (float, float) or None
         ``(g, T)``: when the chosen action's predicted force stays below its
         predicted peak by more than the fraction ``g`` for ``T`` seconds, the

@@ -242,7 +242,10 @@ class RegularizedParticleFilter:
         curve with C near 2, peaking at a slip of 0.025) is reset four or five
         times in 0.4 s before ``widen_resets`` takes the wide prior, while on the
         paper's roads no two resets come that early (0.9.25, ``docs/robustness.md``).
-        A road that changes later is not the start.  None (default): off.
+        A road that changes later is not the start.  Not while the first prior's
+        belief has a low D and the ``low_friction_prior`` is about to be taken
+        (``low_friction_time``): on a low-grip broad curve the world box taken
+        first lengthened the stop.  None (default): off.
     settled_regulariser : GaussianKernelRegulariser or None
         The regulariser of a settled belief: used in place of ``regulariser``
         once ``settle_time`` has passed since the start, the last retrogressive
@@ -483,7 +486,9 @@ class RegularizedParticleFilter:
         self._reset_at = [k for k in self._reset_at if self._k - k < self._reset_span]
         self._reset_at.append(self._k)
         need = self.widen_resets
-        if self.start_widen is not None and self._k < self._start_span:
+        # (not while the low-friction prior's count runs: that prior is the one to come)
+        waiting = self._active_prior is self.prior and self._low_for > 0
+        if self.start_widen is not None and self._k < self._start_span and not waiting:
             need = min(need, self.start_widen[0])
         if len(self._reset_at) >= need and self._active_prior is not self.wide_prior:
             self._widen = True
