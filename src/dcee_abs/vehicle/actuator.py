@@ -104,8 +104,7 @@ class HydraulicBrake:
         q = self._queue
         q.append(float(command))
         # (q holds the commands k - n - 1 ... k, n whole periods of dead time)
-        x = (1.0 - self._fraction) * q[1] + self._fraction * q[0]   # delayed, period mean
-        mean, self.torque = self._lag(x, self.torque)
+        mean, self.torque = self._lag(self._delayed(q[1], q[0]), self.torque)
         return mean
 
     def preview(self, command, periods: int = 1):
@@ -117,7 +116,6 @@ class HydraulicBrake:
         for every candidate and are stepped once; an array of candidates is stepped
         together from there (a float or an array, as ``command``)."""
         c = np.array(command, dtype=float)
-        f = self._fraction
         # After k + 1 periods the queue is the commands held followed by k + 1 new
         # ones, of which it keeps the last ``maxlen``: its entry j is held[i + j], or
         # the new command once that index passes the held ones.
@@ -127,13 +125,19 @@ class HydraulicBrake:
         for k in range(periods):
             i = max(n + k + 1 - keep, 0)                # held index of the queue's first entry
             if i + 1 < n:                    # the same for every candidate: one float
-                x = (1.0 - f) * held[i + 1] + f * held[i]
+                x = self._delayed(held[i + 1], held[i])
             else:                            # the new command has reached the lag
-                x = (1.0 - f) * c + f * (held[i] if i < n else c)
+                x = self._delayed(c, held[i] if i < n else c)
             mean, y = self._lag(x, y)
         if c.ndim == 0:
             return float(mean)
         return mean if np.ndim(mean) else np.full(c.shape, mean)
+
+    def _delayed(self, newer, older):
+        """The command the lag sees over a period [N m]: with a dead time that is not a
+        whole number of periods, the period mean of the two held commands it straddles,
+        ``newer`` (``n`` periods back) and ``older`` (``n + 1``)."""
+        return (1.0 - self._fraction) * newer + self._fraction * older
 
     def _lag(self, x, y):
         """``(mean torque over the period, lag state at its end)`` [N m]: the delayed
