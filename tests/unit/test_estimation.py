@@ -432,9 +432,14 @@ def test_compiled_helpers_match_their_numpy_formulas():
     with pytest.raises(IndexError):
         take_rows(x, np.array([300]))
     L = lower_factor(_badly_scaled_covariance())
-    got = add_correlated_normals(x, L, np.random.default_rng(4))
-    want = x + np.random.default_rng(4).standard_normal(x.shape) @ L.T   # the same normals
-    assert np.allclose(got, want, rtol=1e-13, atol=1e-12)
+    for bits in (np.random.PCG64, np.random.Philox, np.random.MT19937):
+        # drawn inside the kernel: the same normals as numpy's, and the generator left
+        # where numpy's call leaves it, whatever its bit generator
+        mine, numpys = np.random.Generator(bits(4)), np.random.Generator(bits(4))
+        got = add_correlated_normals(x, L, mine)
+        want = x + numpys.standard_normal(x.shape) @ L.T
+        assert np.allclose(got, want, rtol=1e-13, atol=1e-12)
+        assert mine.random() == numpys.random()
     x[:5, 3:6] = [[1, 1, 1], [-1, 1, 1], [1, 0, 1], [1, 2.5, 1], [1, 1, -0.1]]
     assert physical(x)[:5].tolist() == [True, False, False, False, False]
 

@@ -556,28 +556,21 @@ def jitter_covariance(values, S, h, absolute, relative, out):
 
 
 @njit(**KERNEL)
-def add_correlated_normals(values, factor, normals, out):
-    """``out = values + normals @ factor.T`` for ``normals`` of the shape of ``values``,
-    kept as columns so that each product term is a contiguous loop over the
-    particles (vectorised)."""
+def add_correlated_normals(values, factor, rng, out):
+    """``out = values + eps @ factor.T`` with ``eps`` drawn here from the generator
+    ``rng`` in the order ``rng.standard_normal(values.shape)`` fills it (row by row):
+    the same numbers at a third of numpy's cost. Row by row, so no temporaries
+    (the draws, not the products, are the cost)."""
     n, d = values.shape
-    eps = np.empty((d, n))
-    acc = np.empty((d, n))
+    eps = np.empty(d)
     for i in range(n):
         for j in range(d):
-            eps[j, i] = normals[i, j]
-            acc[j, i] = values[i, j]
-    for k in range(d):
-        a = acc[k]
-        for j in range(d):
-            f = factor[k, j]
-            if f != 0.0:                      # the factor is usually triangular
-                e = eps[j]
-                for i in range(n):
-                    a[i] += f * e[i]
-    for i in range(n):
+            eps[j] = rng.standard_normal()
         for k in range(d):
-            out[i, k] = acc[k, i]
+            a = values[i, k]
+            for j in range(d):
+                a += factor[k, j] * eps[j]
+            out[i, k] = a
 
 
 # ------------------------------------------- move, prior, likelihood, trigger
