@@ -21,10 +21,11 @@ import numpy as np
 #: vectorisation) and fused multiply-add allowed (one rounding instead of two;
 #: nothing else of "fast math": NaN, inf and the order of operations are kept).
 KERNEL = dict(cache=True, error_model="numpy", fastmath={"contract"})
-#: Kernels whose loops are long sums (covariances): as KERNEL, and the sums
-#: may be reordered ("reassoc"), so that the compiler splits them into vector
-#: lanes; the result changes only by rounding.
-SUMS = dict(cache=True, error_model="numpy", fastmath={"contract", "reassoc"})
+# No kernel lets the compiler reorder a sum ("reassoc"): it would split it into the
+# CPU's vector lanes, and AVX2 and AVX-512 would round it differently (a seed gave
+# another run on another machine). Long sums add in lanes written in the code
+# (``estimation._kernels.lane_sum_of_products``), which vectorise to any width.
+
 #: The truth model's options: plain IEEE arithmetic, every product rounded, so
 #: that exact equilibria stay exact (``omega = U / R`` gives zero slip).
 STRICT = dict(cache=True, error_model="numpy")

@@ -84,3 +84,68 @@ def test_kernel_caches_are_dropped_when_any_source_changes(tmp_path):
     assert refresh_kernel_cache(pkg)
     assert not kernel.exists()
     assert (pkg / "sub" / "b.py").exists() and (pkg / "a.py").read_text() == "x = 3\n"
+
+
+def _in_lanes(x, lanes):
+    """``sum(x)`` in the documented lane order, in Python floats."""
+    m = len(x) - len(x) % lanes
+    acc = [0.0] * lanes
+    for i in range(m):
+        acc[i % lanes] += float(x[i])
+    total = 0.0
+    for a in acc:
+        total += a
+    for v in x[m:]:
+        total += float(v)
+    return total
+
+
+@pytest.mark.parametrize("n", [5, 32, 2000, 2013])
+def test_lane_sums_add_in_the_order_they_document(n):
+    """Their order is written in the code, not chosen by the compiler for the CPU's vector
+    width: summands of very different size make every other order round differently,
+    and the kernels give the documented order's sum to the bit (the products are exact:
+    one times one times b)."""
+    from dcee_abs.estimation._kernels import SUM_LANES, lane_sum, lane_sum_of_products
+    rng = np.random.default_rng(n)
+    b = rng.standard_normal(n) * 10.0 ** rng.integers(-8, 9, n)
+    ones = np.ones(n)
+    want = _in_lanes(b, SUM_LANES)
+    assert lane_sum(b) == want
+    assert lane_sum_of_products(ones, ones, b) == want
+    if n >= 2000:          # (the test can fail: a plain order rounds otherwise here)
+        assert _in_lanes(b, 1) != want and _in_lanes(b, 8) != want
+
+
+_SAME_RUN = ("from dcee_abs import simulate; from dcee_abs.control.dcee import DCEEController; "
+             "r = simulate(DCEEController(), 'dry->wet@0.3s', 8.0, seed=3, actuator='hydraulic'); "
+             "print(repr(r.metrics.stop_distance_m), int(r.signals['est_diag_resampled'].sum()))")
+
+
+@pytest.mark.slow
+def test_a_seed_gives_the_same_run_on_avx2_and_avx512(tmp_path):
+    """The kernels compiled for AVX2 (numba's target, numpy's dispatch and OpenBLAS's
+    kernels held below AVX-512) give the host's AVX-512 run to the bit."""
+    import os
+    import subprocess
+    import sys
+
+    from llvmlite import binding
+    features = binding.get_host_cpu_features()
+    if not features.get("avx512f"):
+        pytest.skip("the host has no AVX-512 to compare AVX2 with")
+    avx2 = ",".join(("-" + f) if on and f.startswith(("avx512", "amx", "avxvnni")) else
+                    (("+" if on else "-") + f) for f, on in features.items())
+    held = {"NUMBA_CPU_NAME": "haswell", "NUMBA_CPU_FEATURES": avx2,
+            "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512F AVX512CD AVX512_SKX AVX512_CLX "
+                                        "AVX512_CNL AVX512_ICL AVX512_SPR",
+            "OPENBLAS_CORETYPE": "Haswell"}
+    runs = []
+    for env in ({}, held):
+        cache = tmp_path / f"cache{len(runs)}"
+        full = {**os.environ, **env, "NUMBA_CACHE_DIR": str(cache)}
+        out = subprocess.run([sys.executable, "-c", _SAME_RUN], env=full, capture_output=True,
+                             text=True, check=True)
+        runs.append(out.stdout.split())
+    assert runs[0] == runs[1]
+    assert int(runs[0][1]) > 0                 # (it resampled: the covariance was summed)

@@ -287,19 +287,35 @@ def test_a_controller_that_declares_its_estimate_lost_gets_the_fallback_at_once(
 
 
 def test_dcee_brakes_on_the_fallback_while_its_filter_is_lost():
-    """Not told of its slow brake, DCEE's filter is lost on dry within a second and
-    stays lost (the wheel never does what the model predicts); before 0.9.4 it then
-    asked 0 with bursts every 50-70 ms, and two of three dry seeds did not stop.
-    (Without the collapse ceiling of 0.9.21: with it the filter is lost for a fifth of
-    the stop only, in spells mostly shorter than the 0.2 s the fallback waits, and the
-    premise does not hold; that run must still stop without lock.)"""
-    from dcee_abs.control.dcee import DCEEController
-    r = simulate(DCEEController(model_actuator=False, collapse_ceiling=False), "dry", 20.0,
-                 seed=0, actuator="hydraulic")
-    lost = r.signals["est_diag_lost"] > 0
-    assert lost.mean() > 0.5                                   # (the premise)
-    assert r.metrics.stopped
-    assert r.signals["ctrl_guard_fallback"][lost].mean() > 0.5
+    """A filter that says it is lost at every step (its monitor made so): from 0.2 s
+    (``LOST_FALLBACK_TIME``) DCEE brakes on the guard's fallback, whatever its own
+    choice, to the stop, without lock. Before 0.9.4 DCEE then asked 0 with bursts
+    every 50-70 ms, and two of three dry seeds did not stop.
+
+    (Up to 0.9.25 this took DCEE not told of its slow brake, whose filter was lost for
+    most of a dry stop. How long it is lost there turned on rounding: seed 0 was lost
+    for 4-10 % of the stop on an AVX-512 machine. The real case stays below.)"""
+    from dcee_abs.control.dcee import LOST_FALLBACK_TIME, DCEEController
+    from dcee_abs.estimation.health import LostMonitor
+
+    class AlwaysLost(LostMonitor):
+        def update(self, best_log_likelihood, components):
+            self.lost = True
+            return True
+
+    class LostDCEE(DCEEController):
+        def reset(self, context):
+            super().reset(context)
+            self.filter.health = AlwaysLost()
+
+    r = simulate(LostDCEE(), "dry", 20.0, seed=0, actuator="hydraulic")
+    s = r.signals
+    assert (s["est_diag_lost"][1:] > 0).all()                   # (the premise)
+    assert r.metrics.stopped and r.metrics.wheel_lock_longest_s <= 0.1
+    braking = (s["time"] > LOST_FALLBACK_TIME + 0.01) & (s["U"] > 2.0)   # (min_speed 1 m/s)
+    on_fallback = s["ctrl_guard_fallback"][braking] > 0
+    releasing = s["ctrl_guard_release"][braking] > 0
+    assert (on_fallback | releasing).all()
     m = simulate(DCEEController(model_actuator=False), "dry", 20.0, seed=0,
                  actuator="hydraulic").metrics
     assert m.stopped and m.wheel_lock_longest_s <= 0.1

@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit
 
 from .._kernels import exp
-from ..numerics import INLINE, KERNEL, SUMS
+from ..numerics import INLINE, KERNEL
 from ..road._kernels import magic_formula_and_slope, slip, slip_per_spin
 from ..vehicle._kernels import brake, force_with_load_transfer, quasi_static_tyre_loads
 
@@ -347,7 +347,56 @@ def weighted_moments(values, weights, mean, var):
             var[j] += weights[i] * e * e
 
 
-@njit(**SUMS)
+#: Partial sums of :func:`lane_sum_of_products`: a multiple of every vector width.
+SUM_LANES = 32
+
+
+@njit(**INLINE)
+def lane_sum_of_products(w, a, b):
+    """``sum_i w_i a_i b_i`` as ``SUM_LANES`` partial sums (lane ``l`` takes the rows
+    ``i = l mod SUM_LANES`` in order), added in lane order, then the rows left over.
+
+    The order is written here, not left to the compiler: a sum it may reorder
+    vectorises to the CPU's vector width and so rounds differently on AVX2 and
+    AVX-512 (the same seed then gave another run on another machine,
+    ``docs/decisions.md``).  The lanes are an elementwise loop, which vectorises to
+    any width without reordering anything.
+    """
+    n = w.size
+    m = n - n % SUM_LANES
+    acc = np.zeros(SUM_LANES)
+    for i in range(0, m, SUM_LANES):
+        wi, ai, bi = w[i:i + SUM_LANES], a[i:i + SUM_LANES], b[i:i + SUM_LANES]
+        for lane in range(SUM_LANES):
+            acc[lane] += wi[lane] * ai[lane] * bi[lane]
+    total = 0.0
+    for lane in range(SUM_LANES):
+        total += acc[lane]
+    for i in range(m, n):
+        total += w[i] * a[i] * b[i]
+    return total
+
+
+@njit(**INLINE)
+def lane_sum(w):
+    """``sum_i w_i`` in the lanes of :func:`lane_sum_of_products` (the same rounding on
+    every CPU, vectorised)."""
+    n = w.size
+    m = n - n % SUM_LANES
+    acc = np.zeros(SUM_LANES)
+    for i in range(0, m, SUM_LANES):
+        wi = w[i:i + SUM_LANES]
+        for lane in range(SUM_LANES):
+            acc[lane] += wi[lane]
+    total = 0.0
+    for lane in range(SUM_LANES):
+        total += acc[lane]
+    for i in range(m, n):
+        total += w[i]
+    return total
+
+
+@njit(**KERNEL)
 def weighted_mean_cov(values, weights, d):
     """Weighted mean ``(d,)`` and covariance ``(d, d)`` of eq. (22), of the first ``d``
     columns of ``values``.
@@ -355,14 +404,12 @@ def weighted_mean_cov(values, weights, d):
     ``S = n/(n-1) (1 / sum w) sum_i w_i (x_i - mu)(x_i - mu)^T``.  The means in
     one pass over the rows (eq. 17, divided by the total weight), then the
     deviations as columns, so that each of the ``d (d + 1) / 2`` sums is a
-    contiguous loop the compiler vectorises (the sums may be reordered:
-    rounding only).  (Leading columns of the whole array rather than a view:
+    contiguous loop, summed in fixed lanes (:func:`lane_sum_of_products`: the same
+    rounding on every CPU).  (Leading columns of the whole array rather than a view:
     one compiled version serves the filter's covariance and the innovation test.)
     """
     n = values.shape[0]
-    tot = 0.0
-    for i in range(n):
-        tot += weights[i]
+    tot = lane_sum(weights)
     mean = np.zeros(d)
     weighted_mean_into(values, weights, mean, 0)
     mean /= tot
@@ -375,11 +422,7 @@ def weighted_mean_cov(values, weights, d):
     for j in range(d):
         a = dev[j]
         for k in range(j + 1):
-            b = dev[k]
-            acc = 0.0
-            for i in range(n):
-                acc += weights[i] * a[i] * b[i]
-            cov[j, k] = cov[k, j] = acc * f
+            cov[j, k] = cov[k, j] = lane_sum_of_products(weights, a, dev[k]) * f
     return mean, cov
 
 
