@@ -316,6 +316,11 @@ def test_dcee_brakes_on_the_fallback_while_its_filter_is_lost():
     on_fallback = s["ctrl_guard_fallback"][braking] > 0
     releasing = s["ctrl_guard_release"][braking] > 0
     assert (on_fallback | releasing).all()
+    # the fallback seeks the peak: dry's is at a slip of 0.15, and 0.9.25's fixed 0.04
+    # left the tyre a third of it (0.32, 3.5 times the bound); seeking, 0.79 with this
+    # brake, whose lag the slip law follows less well (0.93 with the ideal brake)
+    used = np.abs(s["Fx_front"][braking] / s["peak_front"][braking])
+    assert used.mean() > 0.7
     m = simulate(DCEEController(model_actuator=False), "dry", 20.0, seed=0,
                  actuator="hydraulic").metrics
     assert m.stopped and m.wheel_lock_longest_s <= 0.1
@@ -489,3 +494,51 @@ def test_below_15_kmh_a_release_raises_nothing():
     for _ in range(3):
         k = quick_release(g, k, slip=-0.6, U=4.0)
     assert g._release_slip == pytest.approx(0.3)
+
+
+@pytest.mark.parametrize("B, C, E", [(25.0, 1.9, -5.0), (10.695, 1.4, -3.5), (5.0, 1.4601, -10.3522),
+                                     (12.0, 1.5, 0.5)])
+def test_the_slip_seeker_finds_and_holds_a_peak(B, C, E):
+    """Fed the friction of a Magic Formula curve at its slip (noise 0.01, the guard's
+    estimate's), it climbs from 0.06 or comes down to the peak (slip 0.027 to 0.19)
+    and stays within two steps of it, carrying 0.9 of the peak at least."""
+    from dcee_abs.control.safety import SlipSeeker
+    from dcee_abs.road.tyre import magic_formula, magic_formula_peak_slip
+    rng = np.random.default_rng(0)
+    seek = SlipSeeker()
+    seek.restart(0.0, 0.06)
+    slips = []
+    for k in range(4000):
+        t = k * 1e-3
+        slip = seek.slip
+        slips.append(slip)
+        seek.update(t, float(magic_formula(slip, B, C, 1.0, E)) + 0.01 * rng.standard_normal())
+    late = np.array(slips[1500:])
+    peak = magic_formula_peak_slip(B, C, E)
+    assert peak / seek.gain ** 2 <= np.median(late) <= peak * seek.gain ** 2
+    assert np.mean(magic_formula(late, B, C, 1.0, E)) >= 0.9
+
+
+def test_the_slip_seeker_refuses_what_cannot_seek():
+    from dcee_abs.control.safety import SlipSeeker
+    for bad in ({"interval": 0.0}, {"gain": 1.0}, {"limits": (0.2, 0.1)},
+                {"limits": (0.0, 0.2)}, {"interval": float("inf")}):
+        with pytest.raises(ValueError, match="SlipSeeker"):
+            SlipSeeker(**bad)
+
+
+def test_below_min_speed_a_lost_or_stalled_controller_gets_the_full_brake():
+    """Below ``min_speed`` (1 m/s) ABS steps aside. A controller declared lost there, or
+    one that has asked for less than the floor for ``stall_time``, gets ``u_max`` (the
+    driver's pedal): the plant has no rolling resistance, and DCEE not told of its
+    brake, lost and asking 0 at 0.9 m/s, once rolled on for good (dry, seed 3, 0.9.26
+    by hand). A controller that asks for torque there keeps its own."""
+    U = 0.9
+    g = guard()
+    assert g.apply(meas(0, U, -0.01, 0.0), 0.0, lost=True) == 3000.0
+    g = guard()
+    asked = [g.apply(meas(k, U, -0.01, 0.0), 0.0) for k in range(400)]
+    assert asked[0] == 0.0 and asked[-1] == 3000.0        # stalled after stall_time
+    assert 0.19 <= asked.index(3000.0) * 1e-3 <= 0.21
+    g = guard()
+    assert all(g.apply(meas(k, U, -0.01, 500.0), 500.0) == 500.0 for k in range(400))

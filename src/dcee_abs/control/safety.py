@@ -89,9 +89,15 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   even that would hold the wheel back.)
 * **Fallback.** When the controller has asked for less than the floor for
   ``stall_time`` while the car still moves, its estimate is taken as lost and
-  the guard brakes on its own: the slip law of the baselines holding
-  ``fallback_slip`` (a slip that brakes on every road of SPEC 11's world), until
-  the controller asks for more again.  A controller may also declare its estimate
+  the guard brakes on its own: the slip law of the baselines holding a slip that
+  seeks the tyre's peak (:class:`SlipSeeker`: from ``fallback_slip``, or 0.8 of
+  the peak's slip the wheel has shown, it steps the slip every 0.1 s and turns
+  back when the friction the wheel shows fell over the last step), until the
+  controller asks for more again.  (Up to 0.9.25
+  it held a fixed slip, 0.04 unless the wheel had shown a peak nearer: on dry,
+  whose peak is at 0.15, the tyre then carried a third of its peak, and a DCEE
+  whose filter was lost all the stop took 3.5 times the bound; since 0.9.26 1.14:
+  ``docs/reliability.md``.)  A controller may also declare its estimate
   lost (``apply(..., lost=True)``; DCEE does once its filter has been lost for
   0.2 s): the guard then brakes on that slip law whatever the controller asks,
   until the estimate is found again (0.9.4: DCEE not told of a hydraulic brake,
@@ -117,6 +123,7 @@ lies outside the first prior and widens it.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 
@@ -124,6 +131,63 @@ from ..vehicle.actuator import parse_actuator
 from .base import ControlContext, Measurement
 from .signals import SpeedConditioner
 from .slip_law import slip_rate, slip_tracking_torque
+
+
+@dataclass
+class SlipSeeker:
+    """A slip that seeks the tyre's peak: perturb and observe on the friction the
+    wheel shows (the guard's fallback).
+
+    Every ``interval`` the slip is multiplied by ``gain`` (or divided by it, going
+    down), within ``limits``; when the mean friction over the second half of the
+    last interval is below that of the one before, it turns back. On a flat top it
+    wanders by a step or two, on a sharp one it turns within a step.
+
+    Parameters
+    ----------
+    interval : float
+        Time between steps [s]: the slip law settles and the friction estimate's
+        10 Hz filter follows within its first half.
+    gain : float
+        Factor of one step [-] (> 1).
+    limits : tuple of float
+        Smallest and largest slip magnitude [-].
+    """
+
+    interval: float = 0.1
+    gain: float = 1.25
+    limits: tuple[float, float] = (0.02, 0.25)
+
+    def __post_init__(self):
+        lo, hi = self.limits
+        if not (self.interval > 0 and math.isfinite(self.interval) and self.gain > 1
+                and math.isfinite(self.gain) and 0 < lo < hi < 1):
+            raise ValueError(f"SlipSeeker needs interval > 0, gain > 1 and 0 < limits[0] < "
+                             f"limits[1] < 1, got {self.interval!r}, {self.gain!r}, "
+                             f"{self.limits!r}")
+
+    def restart(self, t: float, slip: float) -> None:
+        """Start seeking at time ``t`` [s] from the slip magnitude ``slip`` [-], upwards."""
+        lo, hi = self.limits
+        self.slip = min(max(slip, lo), hi)
+        self._up, self._t, self._sum, self._n, self._last = True, t, 0.0, 0, -math.inf
+
+    def update(self, t: float, mu: float) -> float:
+        """The slip magnitude to hold at time ``t`` [s] [-], given the friction the
+        wheel shows now, ``mu`` [-]."""
+        if t - self._t >= 0.5 * self.interval:
+            self._sum += mu
+            self._n += 1
+        if t - self._t >= self.interval:
+            mean = self._sum / max(self._n, 1)
+            if mean < self._last:
+                self._up = not self._up
+            self._last = mean
+            lo, hi = self.limits
+            step = self.gain if self._up else 1.0 / self.gain
+            self.slip = min(max(self.slip * step, lo), hi)
+            self._t, self._sum, self._n = t, 0.0, 0
+        return self.slip
 
 
 @dataclass
@@ -166,7 +230,12 @@ class LockGuard:
     stall_time : float
         Time below the floor after which the controller counts as stalled [s].
     fallback_slip : float
-        Slip the fallback holds [-] (negative).
+        Slip the fallback starts from [-] (negative), when the wheel has shown no
+        peak nearer.
+    fallback_seek : SlipSeeker or None
+        How the fallback's slip seeks the peak; None: it holds ``fallback_slip``,
+        or 0.8 of ``slip_recover`` or of the peak's slip shown if that is less
+        (0.9.25's fallback).
     peak_rise, recover_fraction : float
         A release also ends when the friction shown by the wheel has risen by
         the fraction ``peak_rise`` (and by 0.03 at least, three times the noise
@@ -197,7 +266,8 @@ class LockGuard:
         :class:`~dcee_abs.control.signals.SpeedConditioner`), so that the
         noise of a slow wheel is not taken for a lock.
     min_speed : float
-        Body speed below which the floor and the fallback step aside too [m/s].
+        Body speed below which the floor and the fallback step aside too [m/s]; a
+        controller lost or stalled below it gets the full brake (``u_max``).
     release_lead : float
         Told of a lagging brake, a release ends when the slip predicted this many
         times the brake's dead time plus lag ahead is within ``slip_recover`` [-]
@@ -221,6 +291,7 @@ class LockGuard:
     floor_friction: float = 0.03
     stall_time: float = 0.2
     fallback_slip: float = -0.06
+    fallback_seek: SlipSeeker | None = field(default_factory=SlipSeeker)
     peak_rise: float = 0.1
     peak_memory: float = 1.0
     recover_fraction: float = 0.8
@@ -281,6 +352,8 @@ class LockGuard:
         self._peak_mu = math.inf                  # the friction it showed there [-]
         self._release_slip = self.slip_release    # the start before lessons (raised)
         self._no_peak_t = -math.inf               # when a release last showed no peak
+        self._fallback_t = -math.inf              # the last period on the fallback [s]
+        self._seeker = copy.copy(self.fallback_seek)   # (its own state, per run)
         self.diagnostics = dict.fromkeys(self.fields, 0.0)
 
     def apply(self, measurement: Measurement, proposed: float, lost: bool = False) -> float:
@@ -375,14 +448,23 @@ class LockGuard:
                 self._stalled_for = self._stalled_for + dt if proposed < self._floor else 0.0
                 if lost:                                # whatever the controller asks
                     fallback = True
-                    u = self._fallback_torque(sc)
+                    u = self._fallback_torque(sc, t)
                     if sc.kappa > -self._peak_slip:
                         u = max(u, self._floor)
                 elif sc.kappa > -self._peak_slip:       # not past the peak: brake at least this
                     if self._stalled_for >= self.stall_time:
                         fallback = True
-                        u = max(u, self._fallback_torque(sc))
+                        u = max(u, self._fallback_torque(sc, t))
                     u = max(u, self._floor)
+        else:
+            # Below min_speed the slip means nothing and ABS steps aside: a controller
+            # lost or stalled there gets the full brake, as the driver's pedal would
+            # (a lock at walking pace is harmless; the plant has no rolling resistance,
+            # so a car left unbraked at 0.9 m/s would roll on for good: 0.9.26, by hand).
+            self._stalled_for = self._stalled_for + dt if proposed < self._floor else 0.0
+            if lost or self._stalled_for >= self.stall_time:
+                fallback = True
+                u = self._ctx.u_max
         u = min(max(u, 0.0), self._ctx.u_max)
         self.diagnostics = {"guard_release": float(self._releasing),
                             "guard_fallback": float(fallback),
@@ -423,10 +505,18 @@ class LockGuard:
         most ``slip_release`` (or its raise, ``release_raise``)."""
         return min(self._release_slip, 2.0 * self._shown_slip)
 
-    def _fallback_torque(self, sc) -> float:
-        """The fallback's torque [N m]: the baselines' slip law holding ``fallback_slip``,
-        or 0.8 times the slip of the peak the wheel has shown if that is less."""
-        target = max(self.fallback_slip, -0.8 * self._peak_slip)
+    def _fallback_torque(self, sc, t: float) -> float:
+        """The fallback's torque at time ``t`` [s] [N m]: the baselines' slip law holding
+        the seeker's slip (``fallback_seek``), which a spell on the fallback starts from
+        ``fallback_slip`` or 0.8 of the peak's slip the wheel has shown, if less."""
+        seek = self._seeker
+        if seek is None:
+            target = max(self.fallback_slip, -0.8 * self._peak_slip)
+        else:
+            if t - self._fallback_t > 1.5 * self._ctx.dt:          # a new spell
+                seek.restart(t, min(-self.fallback_slip, 0.8 * self._shown_slip))
+            target = -seek.update(t, sc.mu)
+        self._fallback_t = t
         return slip_tracking_torque(sc.kappa, target, sc.U, -sc.decel, sc.Fx, self._ctx.vehicle)
 
     def _rose_to_the_end(self) -> bool:
