@@ -110,6 +110,9 @@ VARIANTS = {"dcee-paper": ("dcee", dict(_OFF)),
             "dcee-edge": ("dcee", {"edge_widen": False}),
             # 0.9.24's controller: the wide prior only after four resets in a second
             "dcee-start": ("dcee", {"start_widen": False}),
+            # (0.9.26: the guard's fallback seeks the peak; this one holds 0.9.25's fixed
+            # slip; the full brake below min_speed when lost or stalled is in both)
+            "dcee-seek": ("dcee", {"guard": LockGuard(fallback_seek=None)}),
             # (0.9.13: the D jitter floors halved, absolute 0.01 -> 0.005, relative
             # 1.5 % -> 0.75 %; docs/robustness.md)
             "dcee+dfloor0.5": ("dcee", {"roughening": _scaled(DEFAULT_ROUGHENING, 5, 0.5),
