@@ -203,10 +203,12 @@ def test_on_a_sharp_world_curve_two_resets_at_the_start_take_the_wide_prior():
     a second took the wide prior (1.279 of the oracle's distance in
     ``robustness_world200_0.9.24``).  With ``start_widen`` the second reset takes it,
     and the stop is shorter; on dry no two resets come that early and nothing changes
-    (docs/robustness.md, 0.9.25)."""
+    (docs/robustness.md, 0.9.25).  (With 0.9.26's rounding, the same on every CPU, the
+    wide prior comes with the third reset, at 0.223 s, without the rule and with the
+    second, at 0.175 s, with it.)"""
     sharp = "21.4613,1.84502,1.14154,-14.6381"
     out = _widened_by("start_widen", (True, False), (sharp, "dry"))
-    assert out[True, sharp][1] < 0.25 < out[False, sharp][1]
+    assert out[True, sharp][1] < min(0.25, out[False, sharp][1])
     assert out[True, sharp][0] < out[False, sharp][0]
     assert out[True, "dry"] == out[False, "dry"]
 
