@@ -5,7 +5,7 @@ import pytest
 
 from dcee_abs import make_controller, simulate
 from dcee_abs.control.base import ControlContext, Measurement
-from dcee_abs.control.safety import LockGuard
+from dcee_abs.control.safety import LockGuard, SlipSeeker
 from dcee_abs.control.signals import SpeedConditioner
 from dcee_abs.vehicle.actuator import HydraulicBrake
 from dcee_abs.vehicle import VehicleParams
@@ -308,19 +308,22 @@ def test_dcee_brakes_on_the_fallback_while_its_filter_is_lost():
             super().reset(context)
             self.filter.health = AlwaysLost()
 
-    r = simulate(LostDCEE(), "dry", 20.0, seed=0, actuator="hydraulic")
-    s = r.signals
-    assert (s["est_diag_lost"][1:] > 0).all()                   # (the premise)
-    assert r.metrics.stopped and r.metrics.wheel_lock_longest_s <= 0.1
-    braking = (s["time"] > LOST_FALLBACK_TIME + 0.01) & (s["U"] > 2.0)   # (min_speed 1 m/s)
-    on_fallback = s["ctrl_guard_fallback"][braking] > 0
-    releasing = s["ctrl_guard_release"][braking] > 0
-    assert (on_fallback | releasing).all()
-    # the fallback seeks the peak: dry's is at a slip of 0.15, and 0.9.25's fixed 0.04
-    # left the tyre a third of it (0.32, 3.5 times the bound); seeking, 0.79 with this
-    # brake, whose lag the slip law follows less well (0.93 with the ideal brake)
-    used = np.abs(s["Fx_front"][braking] / s["peak_front"][braking])
-    assert used.mean() > 0.7
+    used = {}
+    for seek in (None, SlipSeeker()):
+        r = simulate(LostDCEE(guard=LockGuard(fallback_seek=seek)), "dry", 20.0, seed=0,
+                     actuator="hydraulic")
+        s = r.signals
+        assert (s["est_diag_lost"][1:] > 0).all()                   # (the premise)
+        assert r.metrics.stopped and r.metrics.wheel_lock_longest_s <= 0.1
+        braking = (s["time"] > LOST_FALLBACK_TIME + 0.01) & (s["U"] > 2.0)  # (min_speed 1)
+        on_fallback = s["ctrl_guard_fallback"][braking] > 0
+        releasing = s["ctrl_guard_release"][braking] > 0
+        assert (on_fallback | releasing).all()
+        used[seek is None] = np.abs(s["Fx_front"][braking] / s["peak_front"][braking]).mean()
+    # dry's peak is at a slip of 0.15: the default's fixed 0.04 leaves the tyre a third of
+    # it (0.32, 3.5 times the bound); the seeker (opt-in) 0.79 with this brake, whose lag
+    # the slip law follows less well (0.93 with the ideal brake)
+    assert used[False] > 0.7
     m = simulate(DCEEController(model_actuator=False), "dry", 20.0, seed=0,
                  actuator="hydraulic").metrics
     assert m.stopped and m.wheel_lock_longest_s <= 0.1

@@ -89,15 +89,16 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   even that would hold the wheel back.)
 * **Fallback.** When the controller has asked for less than the floor for
   ``stall_time`` while the car still moves, its estimate is taken as lost and
-  the guard brakes on its own: the slip law of the baselines holding a slip that
-  seeks the tyre's peak (:class:`SlipSeeker`: from ``fallback_slip``, or 0.8 of
-  the peak's slip the wheel has shown, it steps the slip every 0.1 s and turns
-  back when the friction the wheel shows fell over the last step), until the
-  controller asks for more again.  (Up to 0.9.25
-  it held a fixed slip, 0.04 unless the wheel had shown a peak nearer: on dry,
-  whose peak is at 0.15, the tyre then carried a third of its peak, and a DCEE
-  whose filter was lost all the stop took 3.5 times the bound; since 0.9.26 1.14:
-  ``docs/reliability.md``.)  A controller may also declare its estimate
+  the guard brakes on its own: the slip law of the baselines holding 0.8 of
+  ``slip_recover`` (0.04), or of the peak's slip the wheel has shown if less,
+  until the controller asks for more again.  On dry, whose peak is at 0.15, the
+  tyre then carries a third of its peak: a DCEE whose filter is lost all the stop
+  takes 3.5 times the bound.  Opt-in since 0.9.26, ``fallback_seek`` makes that
+  slip seek the peak (:class:`SlipSeeker`: from 0.06, or 0.8 of the peak's slip
+  shown, it steps the slip every 0.1 s and turns back when the friction the wheel
+  shows fell over the last step): 1.14 there, but on the world campaign it cost
+  two curves with C near 2 a tenth of the oracle's distance (``docs/reliability.md``
+  and ``docs/robustness.md``, 0.9.26).  A controller may also declare its estimate
   lost (``apply(..., lost=True)``; DCEE does once its filter has been lost for
   0.2 s): the guard then brakes on that slip law whatever the controller asks,
   until the estimate is found again (0.9.4: DCEE not told of a hydraulic brake,
@@ -230,12 +231,11 @@ class LockGuard:
     stall_time : float
         Time below the floor after which the controller counts as stalled [s].
     fallback_slip : float
-        Slip the fallback starts from [-] (negative), when the wheel has shown no
-        peak nearer.
+        The largest slip the fallback holds, or starts from when it seeks [-]
+        (negative).
     fallback_seek : SlipSeeker or None
-        How the fallback's slip seeks the peak; None: it holds ``fallback_slip``,
-        or 0.8 of ``slip_recover`` or of the peak's slip shown if that is less
-        (0.9.25's fallback).
+        How the fallback's slip seeks the peak (opt-in); None (default): it holds
+        0.8 of ``slip_recover`` or of the peak's slip shown if less.
     peak_rise, recover_fraction : float
         A release also ends when the friction shown by the wheel has risen by
         the fraction ``peak_rise`` (and by 0.03 at least, three times the noise
@@ -291,7 +291,7 @@ class LockGuard:
     floor_friction: float = 0.03
     stall_time: float = 0.2
     fallback_slip: float = -0.06
-    fallback_seek: SlipSeeker | None = field(default_factory=SlipSeeker)
+    fallback_seek: SlipSeeker | None = None
     peak_rise: float = 0.1
     peak_memory: float = 1.0
     recover_fraction: float = 0.8
@@ -507,8 +507,9 @@ class LockGuard:
 
     def _fallback_torque(self, sc, t: float) -> float:
         """The fallback's torque at time ``t`` [s] [N m]: the baselines' slip law holding
-        the seeker's slip (``fallback_seek``), which a spell on the fallback starts from
-        ``fallback_slip`` or 0.8 of the peak's slip the wheel has shown, if less."""
+        0.8 of ``slip_recover``, or of the peak's slip the wheel has shown if less
+        (``fallback_slip`` if that is less still); with ``fallback_seek``, the seeker's
+        slip, which a spell starts from ``fallback_slip`` or 0.8 of the peak's slip shown."""
         seek = self._seeker
         if seek is None:
             target = max(self.fallback_slip, -0.8 * self._peak_slip)

@@ -43,7 +43,7 @@ from ..estimation.prior import (MIXED_PRIOR, WORLD_PRIOR, WORLD_PRIOR_E1, Mixtur
 from ..control.dcee import (DEFAULT_RELATIVE_ROUGHENING, DEFAULT_ROUGHENING,
                            DEFAULT_SETTLE_TIME, DEFAULT_SETTLED_RELATIVE_ROUGHENING,
                            DEFAULT_SETTLED_ROUGHENING, HELD_PEAK_TIME, PAPER_SETTINGS as _OFF)
-from ..control.safety import LockGuard
+from ..control.safety import LockGuard, SlipSeeker
 from . import where
 from .common import Journal, check_labels, labelled_controller, run_parallel, table, workers_text, write_lines
 
@@ -110,9 +110,8 @@ VARIANTS = {"dcee-paper": ("dcee", dict(_OFF)),
             "dcee-edge": ("dcee", {"edge_widen": False}),
             # 0.9.24's controller: the wide prior only after four resets in a second
             "dcee-start": ("dcee", {"start_widen": False}),
-            # (0.9.26: the guard's fallback seeks the peak; this one holds 0.9.25's fixed
-            # slip; the full brake below min_speed when lost or stalled is in both)
-            "dcee-seek": ("dcee", {"guard": LockGuard(fallback_seek=None)}),
+            # (0.9.26, opt-in: the guard's fallback seeks the peak, docs/reliability.md)
+            "dcee+seek": ("dcee", {"guard": LockGuard(fallback_seek=SlipSeeker())}),
             # (0.9.13: the D jitter floors halved, absolute 0.01 -> 0.005, relative
             # 1.5 % -> 0.75 %; docs/robustness.md)
             "dcee+dfloor0.5": ("dcee", {"roughening": _scaled(DEFAULT_ROUGHENING, 5, 0.5),
