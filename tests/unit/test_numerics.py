@@ -106,13 +106,13 @@ def test_lane_sums_add_in_the_order_they_document(n):
     width: summands of very different size make every other order round differently,
     and the kernels give the documented order's sum to the bit (the products are exact:
     one times one times b)."""
-    from dcee_abs.estimation._kernels import SUM_LANES, lane_sum, lane_sum_of_products
+    from dcee_abs.estimation._kernels import SUM_LANES, lane_sum_of_products
     rng = np.random.default_rng(n)
     b = rng.standard_normal(n) * 10.0 ** rng.integers(-8, 9, n)
     ones = np.ones(n)
     want = _in_lanes(b, SUM_LANES)
-    assert lane_sum(b) == want
     assert lane_sum_of_products(ones, ones, b) == want
+    assert lane_sum_of_products(b, ones, ones) == want
     if n >= 2000:          # (the test can fail: a plain order rounds otherwise here)
         assert _in_lanes(b, 1) != want and _in_lanes(b, 8) != want
 

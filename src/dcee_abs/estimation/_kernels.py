@@ -377,25 +377,6 @@ def lane_sum_of_products(w, a, b):
     return total
 
 
-@njit(**INLINE)
-def lane_sum(w):
-    """``sum_i w_i`` in the lanes of :func:`lane_sum_of_products` (the same rounding on
-    every CPU, vectorised)."""
-    n = w.size
-    m = n - n % SUM_LANES
-    acc = np.zeros(SUM_LANES)
-    for i in range(0, m, SUM_LANES):
-        wi = w[i:i + SUM_LANES]
-        for lane in range(SUM_LANES):
-            acc[lane] += wi[lane]
-    total = 0.0
-    for lane in range(SUM_LANES):
-        total += acc[lane]
-    for i in range(m, n):
-        total += w[i]
-    return total
-
-
 @njit(**KERNEL)
 def weighted_mean_cov(values, weights, d):
     """Weighted mean ``(d,)`` and covariance ``(d, d)`` of eq. (22), of the first ``d``
@@ -409,7 +390,8 @@ def weighted_mean_cov(values, weights, d):
     one compiled version serves the filter's covariance and the innovation test.)
     """
     n = values.shape[0]
-    tot = lane_sum(weights)
+    ones = np.ones(n)
+    tot = lane_sum_of_products(weights, ones, ones)     # (exact products: the lanes' sum)
     mean = np.zeros(d)
     weighted_mean_into(values, weights, mean, 0)
     mean /= tot
