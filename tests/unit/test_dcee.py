@@ -358,6 +358,37 @@ def test_told_of_a_hydraulic_brake_dcee_judges_torques_as_they_arrive():
     assert np.allclose(arriving, np.array([0.0, 1000.0, 2000.0]) * 0.5 * lag)
 
 
+def test_with_the_brake_horizon_dcee_judges_the_torque_the_brake_reaches():
+    """``reached_torque``: the hydraulic preset from 1000 N m, commands 0 / 1000 / 2000 /
+    3000 N m held for the lag (12 periods) after they arrive: what an independent brake
+    stepped by hand gives in that period (its rate limit, 30 N m per period, and lag
+    spread them by hundreds of N m, where the first period's torque spreads them by at
+    most 60); off, the first period's; below 15 km/h the first period's too."""
+    from dcee_abs.vehicle.actuator import HydraulicBrake
+    commands = np.array([0.0, 1000.0, 2000.0, 3000.0])
+    got = {}
+    for on in (True, False):
+        c = DCEEController(particles=100, reached_torque=on)
+        c.reset(ControlContext(VEH, 1e-3, 3000.0, np.random.default_rng(0), actuator="hydraulic"))
+        for _ in range(200):
+            c._brake.apply(1000.0)
+        got[on] = c._arriving(commands, c._brake_periods if on else 0)
+    expected = []
+    for command in commands:
+        b = HydraulicBrake()
+        b.reset(1e-3, 3000.0)
+        for _ in range(200):
+            b.apply(1000.0)
+        torque = [b.apply(command) for _ in range(3 + 12)][-1]
+        expected.append(torque)
+    assert got[True] == pytest.approx(expected, rel=1e-12)
+    assert np.ptp(got[True]) > 300.0 and np.ptp(got[False]) <= 60.0 + 1e-9
+
+    class Post:
+        mean = np.array([4.0, 4.0 / VEH.R, 4.0 / VEH.R, *DRY.coefficients])
+    assert c._lag_periods(Post) == 0          # (the step passes this lag to _arriving)
+
+
 # ---------------------------------------------------------------- the held peak
 @pytest.mark.parametrize("bad", [0.0, -0.05, float("nan"), float("inf"), True])
 def test_a_bad_held_peak_time_constant_is_named(bad):

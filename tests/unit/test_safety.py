@@ -337,11 +337,11 @@ def test_dcee_with_the_guard_never_locks_on_ice():
     assert on.wheel_lock_longest_s <= off.wheel_lock_longest_s
 
 
-def release_and_recover(actuator, lead, rate=10.0):
-    """A guard told of ``actuator``: the wheel settles at slip -0.05, runs to -0.5 (a
-    release), then recovers at ``rate`` [1/s] until the release ends; the measured slip
-    at its end [-], and the torques it gave."""
-    g = LockGuard(release_lead=lead)
+def release_and_recover(actuator, lead, rate=10.0, **kw):
+    """A guard told of ``actuator`` (settings ``kw``): the wheel settles at slip -0.05,
+    runs to -0.5 (a release), then recovers at ``rate`` [1/s] until the release ends;
+    the measured slip at its end [-], and the torques it gave."""
+    g = LockGuard(release_lead=lead, **kw)
     g.reset(ControlContext(VEH, 1e-3, 3000.0, np.random.default_rng(0), actuator=actuator))
     slips = [-0.05] * 60 + list(np.linspace(-0.07, -0.5, 22)) + [-0.5] * 5
     torques, k, u = [], 0, 1500.0
@@ -371,6 +371,28 @@ def test_against_a_lagging_brake_a_release_ends_one_brake_response_ahead():
     assert release_and_recover("ideal", 0.0)[1] == release_and_recover("ideal", 2.0)[1]
 
 
+def test_against_a_lagging_brake_a_release_holds_the_brake_once_the_wheel_spins_up():
+    """``hold_lead``: recovering at 10 /s from -0.5, the slip is within -0.05 four leads
+    (48 ms) ahead as soon as the conditioner sees the rate, so the release holds the
+    torque the brake has reached where without the hold it halves the command each
+    period; the ideal brake is never held."""
+    g = LockGuard(release_lead=1.0)
+    assert g.hold_lead == 4.0
+    _, held = release_and_recover("hydraulic", 1.0)
+    _, cut = release_and_recover("hydraulic", 1.0, hold_lead=0.0)
+    n = len(cut)
+    assert len(held) == n                    # the release ends on the same slip
+    recovery = 60 + 22 + 5                   # (the index of its first period)
+    assert max(cut[recovery:n - 1]) < 1.0    # cut to nothing
+    # held within 15 ms of the recovery's start (the conditioner's lag), and from
+    # there on within 5 % (the commands still in the dead time)
+    assert held[-2] > 1000.0
+    assert min(held[recovery + 15:n - 1]) > 0.95 * held[n - 2]
+    assert max(held[recovery + 15:n - 1]) < 1.05 * held[n - 2]
+    assert release_and_recover("ideal", 1.0)[1] == release_and_recover(
+        "ideal", 1.0, hold_lead=0.0)[1]
+
+
 def test_the_predicted_slip_is_eq_9_differentiated():
     """``kappa + lead (R domega/dt + (1 + kappa) a) / U`` by hand, and only while the
     slip recovers (a slip running away is not predicted further)."""
@@ -388,6 +410,7 @@ def test_the_predicted_slip_is_eq_9_differentiated():
 @pytest.mark.parametrize("kw", [{"slip_release": 0.1, "slip_recover": 0.2},
                                 {"release_factor": 1.5}, {"fallback_slip": 0.1},
                                 {"release_lead": -0.5}, {"release_lead": float("nan")},
+                                {"hold_lead": -1.0}, {"hold_lead": float("inf")},
                                 {"release_raise": 1.0}, {"release_raise": float("inf")},
                                 {"release_slip_max": 0.0}, {"release_slip_max": 1.0}])
 def test_bad_settings(kw):

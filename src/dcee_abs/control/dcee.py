@@ -89,7 +89,7 @@ HELD_PEAK_TIME = 0.05
 #: both since 0.9.0 (``docs/robustness.md``: off the paper's roads the paper's
 #: controller held wheels locked for seconds).
 PAPER_SETTINGS = {"guard": False, "wide_prior": False, "horizon_fraction": 0.0,
-                  "brake_horizon": False, "low_friction_prior": False, "held_peak": None,
+                  "brake_horizon": False, "reached_torque": False, "low_friction_prior": False, "held_peak": None,
                   "settle_time": None, "low_speed_ceiling": False, "collapse_ceiling": False,
                   "edge_widen": False, "start_widen": False}
 #: Speed above which the told brake's lag extends the prediction horizon [m/s] (15 km/h;
@@ -268,7 +268,8 @@ class DCEEController:
         the filter is given the torque it predicts the wheel got.  A command
         reaches the wheel only after the dead time, so each candidate is judged
         by the torque it gives in the first period it arrives (one period
-        ahead, as eq. 23, with that torque).  And the increments of eq. (23b)
+        ahead, as eq. 23, with that torque; with the brake horizon, the torque
+        it reaches after the brake's lag: ``reached_torque``).  And the increments of eq. (23b)
         are added to the torque the brake has reached (its lag's state), not to
         the last command, which a slow brake may be far behind (anti-windup:
         measured in ``docs/reliability.md``).  With the ideal brake both are
@@ -327,6 +328,17 @@ class DCEEController:
         predicted, so every candidate looked alike: with the hydraulic preset on dry
         DCEE stopped at 1.217 of the bound (mean of two seeds), with this horizon at
         1.062 (``docs/reliability.md``).  Off in :data:`PAPER_SETTINGS`.
+    reached_torque : bool
+        With the brake horizon (``brake_horizon``, above :data:`BRAKE_HORIZON_SPEED`),
+        each candidate is judged by the torque the told brake reaches with it held for
+        the brake's lag after its arrival (:meth:`~dcee_abs.vehicle.actuator.HydraulicBrake.preview`),
+        held over the horizon, instead of the torque of the first period it arrives in
+        (default on; 0.9.27).  The hydraulic preset's lag and rate limit let the
+        first period's torque move by at most 30-60 N m whatever the command, so
+        +400 and 0 N m were judged nearly alike, and near the peak on dry the
+        command climbed on while the wheel ran past it.  Measured in
+        ``docs/reliability.md`` (0.9.27).  No effect with the ideal brake nor below
+        that speed; off in :data:`PAPER_SETTINGS`.
     ring_extrapolation : bool
         With toothed wheel-speed rings, give the filter each reading carried to
         now: the reading plus the slope of the ring's last two distinct readings
@@ -442,6 +454,7 @@ class DCEEController:
                  fault_handling: FaultHandler | bool = True, gate: float | None = 6.0,
                  rear_friction_share: float = 1.0, horizon_fraction: float = DEFAULT_HORIZON[0],
                  horizon_max: int = DEFAULT_HORIZON[1], brake_horizon: bool = True,
+                 reached_torque: bool = True,
                  ring_extrapolation: bool = True, ring_windows: bool = False,
                  held_peak: float | None = None,
                  settled_roughening=DEFAULT_SETTLED_ROUGHENING,
@@ -520,6 +533,7 @@ class DCEEController:
         self.horizon_fraction = float(horizon_fraction)
         self.horizon_max = int(horizon_max)
         self.brake_horizon = bool(brake_horizon)
+        self.reached_torque = bool(reached_torque)
         self.ring_extrapolation = bool(ring_extrapolation)
         self.ring_windows = bool(ring_windows)
         if held_peak is not None and (isinstance(held_peak, bool)
@@ -564,6 +578,8 @@ class DCEEController:
                 + (f"horizon {self.horizon_fraction:g} of the peak slip (at most "
                    f"{self.horizon_max} periods)" if self.horizon_fraction else "one period")
                 + (", at least the told brake's lag" if self.brake_horizon else "")
+                + (", candidates judged by the torque the brake reaches"
+                   if self.brake_horizon and self.reached_torque else "")
                 + ("" if self.ring_extrapolation else ", ring readings as they come")
                 + (", ring readings as each particle's interval means" if self.ring_windows
                    else "")
@@ -718,8 +734,9 @@ class DCEEController:
         peak = self._believed_peak_slip(post) if collapse else None
         fine = self._slip_horizon(post, peak)   # (the told brake's lag beyond it: one interval)
         lag = self._lag_periods(post)
-        F_bar, F_star_bar, P = self.evaluate(sub, u if brake is None else self._arriving(u),
-                                             rear, fine, max(lag - fine, 0))
+        F_bar, F_star_bar, P = self.evaluate(
+            sub, u if brake is None else self._arriving(u, lag if self.reached_torque else 0),
+            rear, fine, max(lag - fine, 0))
         share = self._held_share(post)
         gap = F_bar - share * F_star_bar
         J = gap * gap + P if self.cost == "squared" else np.abs(gap) + P
@@ -825,12 +842,13 @@ class DCEEController:
                                       COLLAPSE_SLIP_FACTOR, peak)
         return behind < self._collapse[1]
 
-    def _arriving(self, commands: np.ndarray) -> np.ndarray:
-        """The torque each command gives the wheel in the first period it reaches it
-        (after the brake's dead time), from the brake's present state [N m]."""
+    def _arriving(self, commands: np.ndarray, later: int = 0) -> np.ndarray:
+        """The torque [N m] each command gives the wheel ``later`` periods after the first
+        period it reaches it (after the brake's dead time), from the brake's present
+        state (``reached_torque``: the brake horizon's lag)."""
         if isinstance(self._brake, IdealBrake):
             return commands                  # (the torque is the command: no copy per candidate)
-        return self._brake.preview(commands, self._arrival)
+        return self._brake.preview(commands, self._arrival + later)
 
     def _watch_gap(self, t: float, F_bar: float, F_star_bar: float, sub: np.ndarray) -> None:
         if self.gap_reset is None or not self.retrogressive:

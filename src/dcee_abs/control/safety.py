@@ -16,6 +16,12 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   times that), for the brake goes on falling for that long after the command
   rises (0.9.20: before, a brake falling at its rate limit went on to 90-470 N m
   while the slip came back, and rebuilding took 70-90 ms: ``docs/reliability.md``).
+  And once the slip, coming back at its measured rate, would be within
+  ``slip_recover`` ``hold_lead`` leads ahead, the brake is held where it has reached
+  instead of cut further: the wheel spins up already, and every period more of the
+  cut is torque the brake must climb back at its rate (0.9.27: on DCEE's first
+  overshoot on dry, toothed rings, a 75 ms release took the brake from 2655 to
+  259 N m, and the tyre carried under half its peak for 40 ms after it).
   SPEC 11's world has curves whose peak lies past a slip of 0.3 (out to 0.5): there a
   controller holding the peak is released again and again on the stable side.  So
   two releases in a row that showed no peak (neither lesson below, and the friction
@@ -272,6 +278,12 @@ class LockGuard:
         Told of a lagging brake, a release ends when the slip predicted this many
         times the brake's dead time plus lag ahead is within ``slip_recover`` [-]
         (0: on the slip now; with the ideal brake the lead is nothing).
+    hold_lead : float
+        Told of a lagging brake, a release holds the brake at the torque it has
+        reached (it stops cutting) while the slip predicted this many leads ahead
+        (each ``release_lead`` times the dead time plus lag) at its present rate of
+        recovery is within ``slip_recover`` [-] (0: never held, the release cuts
+        to its end, as before 0.9.27; nothing with the ideal brake).
     model_actuator : bool
         Whether the guard follows the brake it is told of
         (``ControlContext.actuator``; default on, as an ECU knows its brake):
@@ -302,6 +314,7 @@ class LockGuard:
     slip_noise_speed: float = 0.8
     min_speed: float = 1.0
     release_lead: float = 1.0
+    hold_lead: float = 4.0
     model_actuator: bool = True
     diagnostics: dict = field(default_factory=dict, init=False)
 
@@ -318,8 +331,10 @@ class LockGuard:
             raise ValueError("floor_friction >= 0, stall_time > 0 and reapply_doubling > 0 needed")
         if self.reapply_margin is not None and not self.reapply_margin > 0:
             raise ValueError(f"reapply_margin {self.reapply_margin!r} must be > 0 or None")
-        if not (math.isfinite(self.release_lead) and self.release_lead >= 0):
-            raise ValueError(f"release_lead {self.release_lead!r} must be a finite number >= 0")
+        for key in ("release_lead", "hold_lead"):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{key} {value!r} must be a finite number >= 0")
         if self.release_raise is not None and not (self.release_raise > 1
                                                    and math.isfinite(self.release_raise)):
             raise ValueError(f"release_raise {self.release_raise!r} must be a finite factor > 1 "
@@ -435,6 +450,8 @@ class LockGuard:
                         ceiling = min(ceiling, self.reapply_margin * carried)
                     # (never below the floor)
                     self._ceiling = max(ceiling, self._floor)
+                elif self._spinning_up(sc):
+                    u = min(u, reached)        # hold the brake where it is (hold_lead)
                 else:
                     u = min(u, self.release_factor * measurement.u_prev)
             if not self._releasing:
@@ -473,15 +490,22 @@ class LockGuard:
                             "guard_gripped": float(self._gripped)}
         return u
 
-    def _predicted_slip(self, sc) -> float:
-        """The front slip [-] ``self._lead`` seconds ahead while it recovers: the slip
-        now plus its rate (:func:`~dcee_abs.control.slip_law.slip_rate`, eq. 9
-        differentiated, the car slowing at the conditioner's deceleration), when that
-        is positive."""
+    def _predicted_slip(self, sc, leads: float = 1.0) -> float:
+        """The front slip [-] ``leads`` times ``self._lead`` seconds ahead while it
+        recovers: the slip now plus its rate (:func:`~dcee_abs.control.slip_law.slip_rate`,
+        eq. 9 differentiated, the car slowing at the conditioner's deceleration), when
+        that is positive."""
         if self._lead <= 0.0:
             return sc.kappa
         rate = slip_rate(sc.kappa, sc.domega_f, sc.U, -sc.decel, self._ctx.vehicle.R)
-        return sc.kappa + self._lead * max(rate, 0.0)
+        return sc.kappa + leads * self._lead * max(rate, 0.0)
+
+    def _spinning_up(self, sc) -> bool:
+        """Whether a release may hold the brake (``hold_lead``): told of a lagging
+        brake, the slip recovers and is predicted within ``slip_recover`` ``hold_lead``
+        leads ahead."""
+        return (self._lead > 0.0 and self.hold_lead > 0.0
+                and self._predicted_slip(sc, self.hold_lead) > -self.slip_recover)
 
     def _no_peak(self, t: float) -> None:
         """A release that showed no peak ended at ``t`` [s]: the second within
