@@ -87,8 +87,9 @@ def test_the_hydraulic_torque_stays_between_its_commands(commands, tau, dead, ra
 def test_a_preview_is_the_command_applied_to_a_copy(history, candidates, periods, tau,
                                                     dead, rate):
     """What ``preview`` says a held command gives in its ``periods``-th period is what
-    the same brake gives when that command is applied ``periods`` times, for one
-    command and for an array of them at once; the brake itself is left as it was."""
+    the same brake gives when that command is applied ``periods`` times, to the bit (the
+    compiled preview does the Python lag's arithmetic), for one command and for an array
+    of them at once; the brake itself is left as it was."""
     brake = HydraulicBrake(tau=tau, dead=dead, rate=rate)
     brake.reset(DT, 3000.0)
     for c in history:
@@ -100,9 +101,8 @@ def test_a_preview_is_the_command_applied_to_a_copy(history, candidates, periods
         for _ in range(periods):
             got = twin.apply(c)
         expected.append(got)
-        assert brake.preview(c, periods) == pytest.approx(got, rel=1e-12, abs=1e-9)
-    assert brake.preview(np.array(candidates), periods) == pytest.approx(expected, rel=1e-12,
-                                                                         abs=1e-9)
+        assert brake.preview(c, periods) == got                 # (to the bit)
+    assert list(brake.preview(np.array(candidates), periods)) == expected
     assert (brake.torque, list(brake._queue)) == state
     ideal = IdealBrake()
     ideal.reset(DT, 3000.0)

@@ -39,6 +39,33 @@ def brake_torque_slope_ufunc(u, omega):
     return brake(u, omega)[1]
 
 
+# ------------------------------------------------------------ hydraulic brake
+@njit(**STRICT)
+def hydraulic_preview(commands, y0, older, has_older, periods, fraction, decay, step, out):
+    """The hydraulic brake's mean torque [N m] in the ``periods``-th period for each of
+    ``commands`` [N m] held from the period they reach the lag, the lag's state then
+    ``y0`` [N m], into ``out``; ``older`` is the command the first period's dead-time
+    blend straddles if ``has_older`` (else the command itself).  The arithmetic of
+    :meth:`~dcee_abs.vehicle.actuator.HydraulicBrake._lag`, operation for operation
+    (plain IEEE: the same to the bit as its Python form)."""
+    for j in range(commands.size):
+        c = commands[j]
+        y = y0
+        mean = y0
+        for k in range(periods):
+            o = older if (k == 0 and has_older) else c
+            x = (1.0 - fraction) * c + fraction * o                  # (_delayed)
+            change = (x + (y - x) * decay) - y                       # exact lag
+            if change > step:
+                change = step
+            elif change < -step:
+                change = -step
+            y_next = y + change
+            mean = 0.5 * (y + y_next)
+            y = y_next
+        out[j] = mean
+
+
 # ------------------------------------------------- quasi-static load transfer
 # With F_X the total longitudinal tyre force on the car (negative braking), the
 # normal loads of the axles in a steady state are (moments about the contact

@@ -28,6 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import _kernels as kernels
+
 from ..errors import InputError
 
 
@@ -124,14 +126,17 @@ class HydraulicBrake:
         y, mean = self.torque, 0.0
         for k in range(periods):
             i = max(n + k + 1 - keep, 0)                # held index of the queue's first entry
-            if i + 1 < n:                    # the same for every candidate: one float
-                x = self._delayed(held[i + 1], held[i])
-            else:                            # the new command has reached the lag
-                x = self._delayed(c, held[i] if i < n else c)
-            mean, y = self._lag(x, y)
-        if c.ndim == 0:
-            return float(mean)
-        return mean if np.ndim(mean) else np.full(c.shape, mean)
+            if i + 1 >= n:                   # the new command reaches the lag from here
+                break
+            mean, y = self._lag(self._delayed(held[i + 1], held[i]), y)   # (one float)
+        else:
+            return float(mean) if c.ndim == 0 else np.full(c.shape, mean)
+        # the candidates, each held to the end (compiled: the same arithmetic)
+        flat = np.ascontiguousarray(c.reshape(-1))
+        out = np.empty_like(flat)
+        kernels.hydraulic_preview(flat, float(y), float(held[i]) if i < n else 0.0, i < n,
+                                  periods - k, self._fraction, self._decay, self._step, out)
+        return float(out[0]) if c.ndim == 0 else out.reshape(c.shape)
 
     def _delayed(self, newer, older):
         """The command the lag sees over a period [N m]: with a dead time that is not a
