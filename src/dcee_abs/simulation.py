@@ -105,7 +105,7 @@ class SimulationResult:
         return out
 
 
-def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
+def simulate(controller: Controller | str, road="dry", v0: float = 20.0, *,
              vehicle: VehicleParams | None = None, sensors: SpeedSensors | None = None,
              seed: int | np.random.SeedSequence = 0, dt: float = DT, substep: float = 1e-4,
              v_stop: float = V_STOP, t_max: float | None = None,
@@ -115,8 +115,10 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
 
     Parameters
     ----------
-    controller : Controller
-        Brake controller (see :mod:`dcee_abs.control.base`).
+    controller : Controller or str
+        Brake controller (see :mod:`dcee_abs.control.base`), or a registered name
+        (``"dcee"``, ``"csp"``, ...: :func:`~dcee_abs.control.make_controller` with its
+        defaults).
     road : Road, Surface or str
         The road: a schedule, a surface, or its text in the road grammar
         (``"dry"``, ``"B,C,D,E"``, ``"dry->wet@0.5s"``; :func:`~dcee_abs.road.parse_road`).
@@ -161,6 +163,13 @@ def simulate(controller: Controller, road="dry", v0: float = 20.0, *,
     -------
     SimulationResult
     """
+    if isinstance(controller, str):
+        from .control import make_controller        # (the registry imports every controller)
+        controller = make_controller(controller)
+    elif not (callable(getattr(controller, "reset", None))
+              and callable(getattr(controller, "step", None))):
+        raise InputError(f"controller {controller!r} is neither a controller (reset, step) "
+                         "nor a registered name")
     env = BrakingEnv(road, v0, vehicle=vehicle, sensors=sensors, dt=dt, substep=substep,
                      v_stop=v_stop, t_max=t_max, actuator=actuator, brakes=brakes)
     y, _ = env.reset(seed=seed)

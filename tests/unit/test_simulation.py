@@ -70,3 +70,15 @@ def test_run_that_does_not_stop_reports_it():
     r = simulate(make_controller("none"), "dry", 20.0, t_max=0.2)
     assert not r.metrics.stopped
     assert r.metrics.stop_time_s is None and r.metrics.distance_ratio is None
+
+
+def test_a_controller_may_be_given_by_its_registered_name():
+    """``simulate("csp", ...)`` is ``simulate(make_controller("csp"), ...)`` to the bit; an
+    unknown name or an object that is no controller is named in one line."""
+    by_name = simulate("csp", "snow", 5.0, seed=2).metrics.stop_distance_m
+    built = simulate(make_controller("csp"), "snow", 5.0, seed=2).metrics.stop_distance_m
+    assert by_name == built
+    with pytest.raises(InputError, match="'abs2000'"):
+        simulate("abs2000", "dry", 5.0)
+    with pytest.raises(InputError, match="42 is neither a controller"):
+        simulate(42, "dry", 5.0)
