@@ -238,6 +238,30 @@ def test_a_journal_keeps_each_run_and_a_resume_takes_them_from_it(tmp_path, monk
     assert not path.exists()
 
 
+def test_the_robustness_study_brakes_through_the_brake_it_is_given(tmp_path, monkeypatch):
+    """``--actuator hydraulic``: every run through SPEC 12's preset, named in the report's
+    command line; the distances are not the ideal brake's; a bad brake is one line."""
+    import pytest
+    from dcee_abs.experiments import robustness
+    rs = [("paper", "dry", 8.0)]
+    monkeypatch.setattr(robustness, "_all_roads", lambda n_world, n_ice: rs)
+    runs = {}
+    for brake in ("ideal", "hydraulic"):
+        out = tmp_path / f"{brake}.md"
+        assert robustness.main(["--out", str(out), "--world", "0", "--ice", "0", "--seeds", "1",
+                                "--controllers", "csp", "--workers", "1",
+                                "--actuator", brake]) == 0
+        text = out.read_text()
+        assert ("--actuator hydraulic:tau=0.01,dead=0.002,rate=30000`" in text) == (
+            brake == "hydraulic")
+        assert f"the brake: {'ideal' if brake == 'ideal' else 'hydraulic:tau=0.01'}" in text
+        runs[brake] = out.with_suffix(".runs.csv").read_text().splitlines()[1:]
+    assert runs["ideal"] != runs["hydraulic"]
+    with pytest.raises(SystemExit) as e:
+        robustness.main(["--out", str(tmp_path / "x.md"), "--actuator", "pneumatic"])
+    assert e.value.code == 2
+
+
 def test_the_robustness_study_goes_on_from_its_journal(tmp_path, monkeypatch):
     from dcee_abs.experiments import robustness
     from dcee_abs.experiments.common import Journal

@@ -16,7 +16,8 @@ beside the oracle's on the same road and seed; the worst run counts.  With
 defaults since 0.9.15), ``dcee-settle`` the defaults before (:data:`VARIANTS` has
 the others).
 ``--groups`` runs only some of the road groups (``world``, ``ice``, ``change``,
-``paper``).  Plots of each controller's ratio against C, D and the peak slip go
+``paper``); ``--actuator`` brakes every run through another brake than the paper's
+ideal one (``hydraulic``: SPEC 12's preset), of which every controller is told.  Plots of each controller's ratio against C, D and the peak slip go
 beside the file (:func:`~dcee_abs.experiments.where.plot`), and so does every run,
 one row each (``.runs.csv``: the surface's B, C, D, E and peak slip where the road
 is one surface); :mod:`~dcee_abs.experiments.where` tables a runs file by bands of
@@ -36,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import InputError, simulate
+from ..vehicle.actuator import parse_actuator
 from ..metrics import FMVSS_LOCK_TIME
 from ..road import ICE, WORLD, parse_road
 from ..estimation.prior import (MIXED_PRIOR, WORLD_PRIOR, WORLD_PRIOR_E1, MixturePrior,
@@ -145,8 +147,9 @@ def _controller(label: str):
 
 
 def _one(job):
-    controller, (group, road, v0), seed = job
-    r = simulate(_controller(controller), parse_road(road), v0, seed=seed)
+    controller, (group, road, v0), seed, *brake = job        # (the brake: not ideal)
+    r = simulate(_controller(controller), parse_road(road), v0, seed=seed,
+                 actuator=brake[0] if brake else None)
     m = r.metrics
     return {"distance": m.stop_distance_m if m.stopped else None, "ratio": m.distance_ratio,
             "longest": m.wheel_lock_longest_s, "lock": m.wheel_lock_s, "stopped": m.stopped,
@@ -173,15 +176,23 @@ def main(argv=None) -> int:
     ap.add_argument("--controllers", nargs="+", default=["dcee", "csp", "bisection"])
     ap.add_argument("--groups", nargs="+", choices=GROUPS, default=list(GROUPS))
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--actuator", default="ideal",
+                    help="the brake of every run (ideal, the default, or hydraulic[:tau=S,"
+                         "dead=S,rate=NM_PER_S]); every controller is told of it")
     args = ap.parse_args(argv)
     check_labels(ap, args.controllers, VARIANTS)
+    try:
+        args.actuator = parse_actuator(args.actuator).describe()
+    except InputError as e:
+        ap.error(f"--actuator: {e}")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)     # before the long part
     rs = roads(args.world, args.ice, args.groups)
     if not rs:
         ap.error(f"no roads: --world {args.world} --ice {args.ice} --groups "
                  f"{' '.join(args.groups)}")
     names = ["oracle", *args.controllers]
-    jobs = [(c, road, seed) for road in rs for seed in range(args.seeds) for c in names]
+    brake = () if args.actuator == "ideal" else (args.actuator,)   # (ideal: 0.9.26's jobs)
+    jobs = [(c, road, seed, *brake) for road in rs for seed in range(args.seeds) for c in names]
     try:
         journal = Journal(Path(args.out).with_suffix(".journal.jsonl"), "robustness", jobs)
     except InputError as e:
@@ -199,11 +210,12 @@ def main(argv=None) -> int:
              f" --world {args.world} --ice {args.ice} --seeds {args.seeds} --controllers "
              f"{' '.join(args.controllers)}"
              + ("" if tuple(args.groups) == GROUPS else f" --groups {' '.join(args.groups)}")
+             + ("" if args.actuator == "ideal" else f" --actuator {args.actuator}")
              + "`)", "",
              f"{len(jobs)} runs, {wall:.0f} s on {workers_text(args.workers)}"
              + (f" ({resumed} of them from the journal of an earlier start, their time not "
                 "counted)" if resumed else "") + f": {_what_ran(args)}; seeds "
-             f"0..{args.seeds - 1}. Over the oracle: stop distance over the oracle's on the same "
+             f"0..{args.seeds - 1}; the brake: {args.actuator}. Over the oracle: stop distance over the oracle's on the same "
              "road and seed. Longest lock: the longest continuous front lock above 15 km/h "
              "(FMVSS 135 allows 0.1 s).", ""]
     rows = []
@@ -256,7 +268,8 @@ def main(argv=None) -> int:
     world = where.read_runs(runs_file)
     if world:                       # every controller against C, D and the peak slip
         where.plot(world, Path(args.out).with_suffix(".png"),
-                   "Distance over the oracle's on the world surfaces, 20 m/s")
+                   "Distance over the oracle's on the world surfaces, 20 m/s"
+                   + ("" if args.actuator == "ideal" else f", {args.actuator} brake"))
     journal.close()                 # (the runs file now holds every run)
     return 0
 
