@@ -89,9 +89,9 @@ HELD_PEAK_TIME = 0.05
 #: both since 0.9.0 (``docs/robustness.md``: off the paper's roads the paper's
 #: controller held wheels locked for seconds).
 PAPER_SETTINGS = {"guard": False, "wide_prior": False, "horizon_fraction": 0.0,
-                  "brake_horizon": False, "reached_torque": False, "low_friction_prior": False, "held_peak": None,
-                  "settle_time": None, "low_speed_ceiling": False, "collapse_ceiling": False,
-                  "edge_widen": False, "start_widen": False}
+                  "brake_horizon": False, "reached_torque": False, "low_friction_prior": False,
+                  "held_peak": None, "settle_time": None, "low_speed_ceiling": False,
+                  "collapse_ceiling": False, "edge_widen": False, "start_widen": False}
 #: Speed above which the told brake's lag extends the prediction horizon [m/s] (15 km/h;
 #: below it the wheel's time constant is so short that predicting 12 ms took most of
 #: the 1 ms budget, and the stop has less than a metre to go on dry).
@@ -269,8 +269,9 @@ class DCEEController:
         reaches the wheel only after the dead time, so each candidate is judged
         by the torque it gives in the first period it arrives (one period
         ahead, as eq. 23, with that torque; with the brake horizon, the torque
-        it reaches after the brake's lag: ``reached_torque``).  And the increments of eq. (23b)
-        are added to the torque the brake has reached (its lag's state), not to
+        it reaches after the brake's lag: ``reached_torque``).  And the
+        increments of eq. (23b) are added to the torque the brake has reached
+        (its lag's state), not to
         the last command, which a slow brake may be far behind (anti-windup:
         measured in ``docs/reliability.md``).  With the ideal brake both are
         the paper's controller, to the bit.  Off: the command is taken as the
@@ -331,8 +332,9 @@ class DCEEController:
     reached_torque : bool
         With the brake horizon (``brake_horizon``, above :data:`BRAKE_HORIZON_SPEED`),
         each candidate is judged by the torque the told brake reaches with it held for
-        the brake's lag after its arrival (:meth:`~dcee_abs.vehicle.actuator.HydraulicBrake.preview`),
-        held over the horizon, instead of the torque of the first period it arrives in
+        the brake's lag after its arrival
+        (:meth:`~dcee_abs.vehicle.actuator.HydraulicBrake.preview`), held over the
+        horizon, instead of the torque of the first period it arrives in
         (default on; 0.9.27).  The hydraulic preset's lag and rate limit let the
         first period's torque move by at most 30-60 N m whatever the command, so
         +400 and 0 N m were judged nearly alike, and near the peak on dry the

@@ -21,7 +21,7 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   instead of cut further: the wheel spins up already, and every period more of the
   cut is torque the brake must climb back at its rate (0.9.27: on DCEE's first
   overshoot on dry, toothed rings, a 75 ms release took the brake from 2655 to
-  259 N m, and the tyre carried under half its peak for 40 ms after it).
+  259 N m, and the brake took 75 ms to climb back to 2000 N m).
   SPEC 11's world has curves whose peak lies past a slip of 0.3 (out to 0.5): there a
   controller holding the peak is released again and again on the stable side.  So
   two releases in a row that showed no peak (neither lesson below, and the friction

@@ -17,11 +17,12 @@ defaults since 0.9.15), ``dcee-settle`` the defaults before (:data:`VARIANTS` ha
 the others).
 ``--groups`` runs only some of the road groups (``world``, ``ice``, ``change``,
 ``paper``); ``--actuator`` brakes every run through another brake than the paper's
-ideal one (``hydraulic``: SPEC 12's preset), of which every controller is told.  Plots of each controller's ratio against C, D and the peak slip go
-beside the file (:func:`~dcee_abs.experiments.where.plot`), and so does every run,
-one row each (``.runs.csv``: the surface's B, C, D, E and peak slip where the road
-is one surface); :mod:`~dcee_abs.experiments.where` tables a runs file by bands of
-the curve.  Each run is written to ``<out>.journal.jsonl`` as it finishes: a
+ideal one (``hydraulic``: SPEC 12's preset), of which every controller is told.
+Plots of each controller's ratio against C, D and the peak slip go beside the file
+(:func:`~dcee_abs.experiments.where.plot`), and so does every run, one row each
+(``.runs.csv``: the surface's B, C, D, E and peak slip where the road is one
+surface); :mod:`~dcee_abs.experiments.where` tables a runs file by bands of the
+curve.  Each run is written to ``<out>.journal.jsonl`` as it finishes: a
 study stopped half way (Ctrl-C, a killed session) goes on with the same command;
 the journal is removed once the report is written.
 """
@@ -215,9 +216,9 @@ def main(argv=None) -> int:
              f"{len(jobs)} runs, {wall:.0f} s on {workers_text(args.workers)}"
              + (f" ({resumed} of them from the journal of an earlier start, their time not "
                 "counted)" if resumed else "") + f": {_what_ran(args)}; seeds "
-             f"0..{args.seeds - 1}; the brake: {args.actuator}. Over the oracle: stop distance over the oracle's on the same "
-             "road and seed. Longest lock: the longest continuous front lock above 15 km/h "
-             "(FMVSS 135 allows 0.1 s).", ""]
+             f"0..{args.seeds - 1}; the brake: {args.actuator}. Over the oracle: stop distance "
+             "over the oracle's on the same road and seed. Longest lock: the longest "
+             "continuous front lock above 15 km/h (FMVSS 135 allows 0.1 s).", ""]
     rows = []
     for c in args.controllers:
         for group in ("world", "ice", "change", "paper", "all"):
