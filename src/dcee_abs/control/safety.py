@@ -424,7 +424,8 @@ class LockGuard:
                 rose = (self._mu_max - self._mu_start
                         > max(self.peak_rise * self._mu_start, 0.03))   # (False while inf)
                 over_the_peak = rose and sc.mu < self.recover_fraction * self._mu_max
-                if self._predicted_slip(sc) > -self.slip_recover or over_the_peak:
+                rate = self._recovery_rate(sc)
+                if sc.kappa + self._lead * rate > -self.slip_recover or over_the_peak:
                     self._releasing = False
                     if t - self._release_t >= self.learn_time:
                         self._slow, self._slow_t = True, t
@@ -450,8 +451,9 @@ class LockGuard:
                         ceiling = min(ceiling, self.reapply_margin * carried)
                     # (never below the floor)
                     self._ceiling = max(ceiling, self._floor)
-                elif self._spinning_up(sc):
-                    u = min(u, reached)        # hold the brake where it is (hold_lead)
+                elif sc.kappa + self.hold_lead * self._lead * rate > -self.slip_recover:
+                    # (told of a lagging brake, the wheel spins up fast enough: hold_lead)
+                    u = min(u, reached)        # hold the brake where it is
                 else:
                     u = min(u, self.release_factor * measurement.u_prev)
             if not self._releasing:
@@ -490,22 +492,19 @@ class LockGuard:
                             "guard_gripped": float(self._gripped)}
         return u
 
-    def _predicted_slip(self, sc, leads: float = 1.0) -> float:
-        """The front slip [-] ``leads`` times ``self._lead`` seconds ahead while it
-        recovers: the slip now plus its rate (:func:`~dcee_abs.control.slip_law.slip_rate`,
-        eq. 9 differentiated, the car slowing at the conditioner's deceleration), when
-        that is positive."""
+    def _recovery_rate(self, sc) -> float:
+        """The front slip's rate of recovery [1/s]: its rate
+        (:func:`~dcee_abs.control.slip_law.slip_rate`, eq. 9 differentiated, the car
+        slowing at the conditioner's deceleration) when positive, else 0; 0 too with no
+        lead (the ideal brake), where nothing looks ahead."""
         if self._lead <= 0.0:
-            return sc.kappa
-        rate = slip_rate(sc.kappa, sc.domega_f, sc.U, -sc.decel, self._ctx.vehicle.R)
-        return sc.kappa + leads * self._lead * max(rate, 0.0)
+            return 0.0
+        return max(slip_rate(sc.kappa, sc.domega_f, sc.U, -sc.decel, self._ctx.vehicle.R), 0.0)
 
-    def _spinning_up(self, sc) -> bool:
-        """Whether a release may hold the brake (``hold_lead``): told of a lagging
-        brake, the slip recovers and is predicted within ``slip_recover`` ``hold_lead``
-        leads ahead."""
-        return (self._lead > 0.0 and self.hold_lead > 0.0
-                and self._predicted_slip(sc, self.hold_lead) > -self.slip_recover)
+    def _predicted_slip(self, sc) -> float:
+        """The front slip [-] ``self._lead`` seconds ahead while it recovers: the slip now
+        plus ``self._lead`` times :meth:`_recovery_rate`."""
+        return sc.kappa + self._lead * self._recovery_rate(sc)
 
     def _no_peak(self, t: float) -> None:
         """A release that showed no peak ended at ``t`` [s]: the second within

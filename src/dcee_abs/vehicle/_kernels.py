@@ -40,29 +40,43 @@ def brake_torque_slope_ufunc(u, omega):
 
 
 # ------------------------------------------------------------ hydraulic brake
+@njit(**INLINE)
+def delayed_command(newer, older, fraction):
+    """The command the lag sees over a period [N m]: with a dead time that is not a whole
+    number of periods, the period mean of the two held commands it straddles, ``newer``
+    and ``older``, ``fraction`` [-] of it on the older."""
+    return (1.0 - fraction) * newer + fraction * older
+
+
+@njit(**INLINE)
+def lag_period(x, y, decay, step):
+    """``(mean torque over the period, lag state at its end)`` [N m]: the delayed command
+    ``x`` held over one period from the lag state ``y``: the exact first-order response
+    ``x + (y - x) exp(-dt / tau)`` (``decay``), then the rate limit ``+- step``, the mean the
+    trapezoid of the two ends.  The one implementation (``HydraulicBrake.apply`` and
+    ``preview``; plain IEEE arithmetic)."""
+    change = (x + (y - x) * decay) - y
+    if change > step:
+        change = step
+    elif change < -step:
+        change = -step
+    y_next = y + change
+    return 0.5 * (y + y_next), y_next
+
+
 @njit(**STRICT)
 def hydraulic_preview(commands, y0, older, has_older, periods, fraction, decay, step, out):
     """The hydraulic brake's mean torque [N m] in the ``periods``-th period for each of
     ``commands`` [N m] held from the period they reach the lag, the lag's state then
     ``y0`` [N m], into ``out``; ``older`` is the command the first period's dead-time
-    blend straddles if ``has_older`` (else the command itself).  The arithmetic of
-    :meth:`~dcee_abs.vehicle.actuator.HydraulicBrake._lag`, operation for operation
-    (plain IEEE: the same to the bit as its Python form)."""
+    blend straddles if ``has_older`` (else the command itself)."""
     for j in range(commands.size):
         c = commands[j]
         y = y0
         mean = y0
         for k in range(periods):
-            o = older if (k == 0 and has_older) else c
-            x = (1.0 - fraction) * c + fraction * o                  # (_delayed)
-            change = (x + (y - x) * decay) - y                       # exact lag
-            if change > step:
-                change = step
-            elif change < -step:
-                change = -step
-            y_next = y + change
-            mean = 0.5 * (y + y_next)
-            y = y_next
+            x = delayed_command(c, older if (k == 0 and has_older) else c, fraction)
+            mean, y = lag_period(x, y, decay, step)
         out[j] = mean
 
 

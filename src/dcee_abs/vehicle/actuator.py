@@ -131,31 +131,21 @@ class HydraulicBrake:
             mean, y = self._lag(self._delayed(held[i + 1], held[i]), y)   # (one float)
         else:
             return float(mean) if c.ndim == 0 else np.full(c.shape, mean)
-        # the candidates, each held to the end (compiled: the same arithmetic)
+        # the candidates, each held to the end (compiled, through the same lag_period)
         flat = np.ascontiguousarray(c.reshape(-1))
         out = np.empty_like(flat)
         kernels.hydraulic_preview(flat, float(y), float(held[i]) if i < n else 0.0, i < n,
                                   periods - k, self._fraction, self._decay, self._step, out)
         return float(out[0]) if c.ndim == 0 else out.reshape(c.shape)
 
-    def _delayed(self, newer, older):
-        """The command the lag sees over a period [N m]: with a dead time that is not a
-        whole number of periods, the period mean of the two held commands it straddles,
-        ``newer`` (``n`` periods back) and ``older`` (``n + 1``)."""
-        return (1.0 - self._fraction) * newer + self._fraction * older
+    def _delayed(self, newer: float, older: float) -> float:
+        """The command the lag sees over a period [N m] (``kernels.delayed_command``)."""
+        return kernels.delayed_command(newer, older, self._fraction)
 
-    def _lag(self, x, y):
-        """``(mean torque over the period, lag state at its end)`` [N m]: the delayed
-        command ``x`` held over one period from the lag state ``y`` (floats, or arrays
-        of candidates): the exact first-order response, then the rate limit."""
-        target = x + (y - x) * self._decay               # exact lag over the period
-        change = target - y
-        if isinstance(change, float):
-            change = min(max(change, -self._step), self._step)
-        else:
-            change = np.clip(change, -self._step, self._step)
-        y_next = y + change
-        return 0.5 * (y + y_next), y_next
+    def _lag(self, x: float, y: float) -> tuple[float, float]:
+        """``(mean torque over the period, lag state at its end)`` [N m] of one period
+        from the lag state ``y`` with the delayed command ``x`` (``kernels.lag_period``)."""
+        return kernels.lag_period(x, y, self._decay, self._step)
 
     def describe(self) -> str:
         return f"hydraulic:tau={self.tau:g},dead={self.dead:g},rate={self.rate:g}"
