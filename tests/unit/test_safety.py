@@ -188,6 +188,62 @@ def test_a_better_road_is_told_after_a_peak_forgotten_by_age():
     assert g.diagnostics["guard_gripped"] == 1.0 and u == 2900.0
 
 
+def run_away(g, k, curve, torque, slip0=-0.02, U=20.0):
+    """The front wheel braked at ``torque`` [N m] on ``curve`` from ``slip0`` (the wheel
+    equation at constant body speed, exact measurements) until the guard releases it;
+    returns the period and the slip reached."""
+    from dcee_abs.road._kernels import magic_formula_ufunc
+    Fz = VEH.static_axle_loads[0] / 2
+    omega, u = U * (1 + slip0) / VEH.R, torque
+    while g.diagnostics["guard_release"] == 0.0 and k < 5000:
+        y = np.array([U, omega, U / VEH.R])
+        u = g.apply(Measurement(k, k * 1e-3, y, u), torque)
+        k += 1
+        mu = -float(magic_formula_ufunc(omega * VEH.R / U - 1.0, *curve))
+        omega += 1e-3 * (mu * Fz * VEH.R - u) / VEH.I_w
+    return k, omega * VEH.R / U - 1.0
+
+
+SHARP = (9.23, 1.99, 0.626, -9.24)     # a world curve collapsing past a peak at slip 0.06
+
+
+def test_a_slow_spin_up_behind_a_collapsed_peak_is_no_lesson_of_the_road_s_friction():
+    """On a curve that collapses behind its peak the wheel spins up slowly, reading a
+    friction far below the peak; the road's peak friction is at least what the wheel
+    showed braked before, so a re-apply that shows less than that is no better road
+    (0.9.27: from such a spin-up the guard took 0.08-0.19 for the peak of a 0.63 road,
+    its grips-better fired on every re-apply, and DCEE reset its filter each time)."""
+    g = guard()
+    for k in range(300):                        # braked near the peak for 0.3 s
+        g.apply(meas(k, 20.0, -0.05, 900.0), 900.0)
+    braked = g._sc.mu
+    assert braked > 0.5                         # (the premise: it showed that much)
+    k, slip = run_away(g, 300, SHARP, 1400.0, slip0=-0.05)
+    k, u = ice_spin_up(g, k, curve=SHARP, slip0=slip)
+    assert g.diagnostics["guard_lessons"] >= 1.0
+    for j in range(k, k + 300):                 # re-applied as braked before
+        g.apply(meas(j, 20.0, -0.04, 900.0), 2900.0)
+    assert g._sc.mu > 2.0 * g._mu_max + 0.1     # (the premise: more than twice the spin-up's)
+    assert g.diagnostics["guard_gripped"] == 0.0
+
+
+def test_a_torque_step_s_transient_is_not_taken_for_the_road_s_friction():
+    """A stop that starts on ice with a step to 3000 N m: before the wheel's measured
+    deceleration catches up, the friction estimate reads about 0.3 for some 10 ms (0.5
+    in a DCEE run on the campaigns' ice, 0.9.28 by hand).  That is no friction the road carries, so a
+    wet road after the spin-up is a better road."""
+    g = guard()
+    ice = (7.07, 1.36, 0.0683, -5.41)           # a flat world ice curve
+    k, slip = run_away(g, 0, ice, 3000.0, slip0=0.0)
+    assert k < 30 and g._sc.mu > 0.3            # (the premise: a quick runaway, the transient)
+    k, u = ice_spin_up(g, k, curve=ice, slip0=slip)
+    assert g.diagnostics["guard_lessons"] >= 1.0
+    for j in range(k, k + 300):                 # wet: 0.6 at a slip of 0.05
+        u = g.apply(meas(j, 20.0, -0.05, 900.0), 2900.0)
+    assert g._sc.mu < 2.0 * 0.3 + 0.1
+    assert g.diagnostics["guard_gripped"] == 1.0
+
+
 def test_a_release_begun_at_no_torque_reapplies_up_to_what_the_tyre_carried():
     """A wheel deep in slip after the controller had already cut its torque: the
     release begins at 0 N m, and its ceiling starts at the torque the tyre showed while

@@ -86,7 +86,16 @@ beliefs, so a wrong estimate cannot talk it out of acting:
   filter as a reset (0.9.9).  The re-apply ceiling of the last release goes only
   then, not with a peak forgotten by age (before 0.9.11 it went with it, and on
   ice DCEE, asking +400 N m a period, reached 3000 N m within 7 ms of a
-  forgotten peak).
+  forgotten peak).  The peak friction a lesson learns is the larger of the most
+  ``mu`` of the release and the most the wheel showed braked within
+  ``peak_memory`` before it, each braked reading the least over
+  :data:`BRAKED_WINDOW` (60 ms), for the estimate lags a torque step or the
+  brake's ramp and reads high meanwhile (0.5 on ice at DCEE's first step; 0.2
+  there behind the hydraulic brake's ramp).  A slow spin-up on a curve that
+  collapses behind its peak reads far less than the peak (0.9.28: before, the
+  guard took 0.08-0.19 for the peak of a 0.63 road, its "grips better" fired on
+  nearly every re-apply, DCEE reset its filter each time, and with the hydraulic
+  brake two such curves did not stop: ``docs/robustness.md``).
 * **Floor.** Outside a release, and while the slip is within ``slip_recover``
   (or within the slip of the peak the wheel has shown, if that is less),
   the torque is at least ``floor_friction`` times the front tyre's static load
@@ -132,6 +141,7 @@ from __future__ import annotations
 
 import copy
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 from ..vehicle.actuator import parse_actuator
@@ -195,6 +205,15 @@ class SlipSeeker:
             self.slip = min(max(self.slip * step, lo), hi)
             self._t, self._sum, self._n = t, 0.0, 0
         return self.slip
+
+
+#: How long the friction the wheel shows braked must hold to count as what the road
+#: carries [s]: the least over this window.  The estimate lags the torque (the 20 Hz
+#: filter on the wheel's acceleration): after DCEE's first step on ice it read 0.5 for
+#: 10 ms where the road carries 0.1, and through the hydraulic brake's 45 ms ramp on
+#: ice 0.2 (0.9.28, by hand; 30 ms kept the ramp's reading, and the better road after
+#: it was seen 0.16 s later).
+BRAKED_WINDOW = 0.06
 
 
 @dataclass
@@ -365,6 +384,12 @@ class LockGuard:
         self._shown_slip = math.inf               # slip of the peak the wheel showed
         self._peak_seen_t = math.inf              # when the wheel last showed its peak
         self._peak_mu = math.inf                  # the friction it showed there [-]
+        # the most friction shown braked [-] and when; older than peak_memory, the
+        # next reading takes its place
+        self._mu_braked = -math.inf
+        self._mu_braked_t = -math.inf
+        # the friction shown over the last braked periods (its least: no transient)
+        self._mu_recent = deque(maxlen=max(1, round(BRAKED_WINDOW / context.dt)))
         self._release_slip = self.slip_release    # the start before lessons (raised)
         self._no_peak_t = -math.inf               # when a release last showed no peak
         self._fallback_t = -math.inf              # the last period on the fallback [s]
@@ -408,6 +433,14 @@ class LockGuard:
                 self._mu_start = self._mu_max = math.inf
                 self._mu_trace = []
             if self._releasing:
+                self._mu_recent.clear()
+            else:
+                self._mu_recent.append(sc.mu)
+                if len(self._mu_recent) == self._mu_recent.maxlen:
+                    held = min(self._mu_recent)
+                    if held >= self._mu_braked or t - self._mu_braked_t > self.peak_memory:
+                        self._mu_braked, self._mu_braked_t = held, t
+            if self._releasing:
                 # The friction estimate follows the wheel's acceleration through a
                 # 10 Hz filter: the torque's drop shows in it for a few tens of ms.
                 if t - self._release_t >= 0.05:
@@ -438,7 +471,13 @@ class LockGuard:
                             self._release_slip = self.slip_release   # a peak it catches
                         # the wheel has shown where the peak is (or that it is nearer)
                         self._shown_slip = min(self._shown_slip, -self._kappa_at_max)
-                        self._peak_seen_t, self._peak_mu = t, self._mu_max
+                        # the road's peak friction is at least what the wheel showed,
+                        # in the release and braked before it (a slow spin-up reads it
+                        # behind the peak)
+                        self._peak_seen_t = t
+                        self._peak_mu = max(self._mu_max, self._mu_braked
+                                            if t - self._mu_braked_t <= self.peak_memory
+                                            else -math.inf)
                         self._lessons += 1
                     ceiling = self.hold_factor * self._u_start
                     if math.isfinite(self._mu_max) and self.reapply_margin is not None:
