@@ -270,7 +270,8 @@ class LockGuard:
         How long the peak the wheel showed is remembered after the release
         that showed it [s], and a slow release (``learn_time``) after it ended:
         the road may change (a peak learnt on ice would make the guard release
-        in dry's working range).
+        in dry's working range).  Also how far back before a lesson the friction
+        the wheel showed braked counts towards the peak friction it learns.
     learn_time : float
         A release this long [s] whose ``mu`` rose to its end teaches that the
         peak is at or below the slip where it ended; one this long at all
@@ -432,14 +433,9 @@ class LockGuard:
                 self._release_t = t
                 self._mu_start = self._mu_max = math.inf
                 self._mu_trace = []
-            if self._releasing:
                 self._mu_recent.clear()
-            else:
-                self._mu_recent.append(sc.mu)
-                if len(self._mu_recent) == self._mu_recent.maxlen:
-                    held = min(self._mu_recent)
-                    if held >= self._mu_braked or t - self._mu_braked_t > self.peak_memory:
-                        self._mu_braked, self._mu_braked_t = held, t
+            elif not self._releasing:
+                self._note_braked(sc.mu, t)
             if self._releasing:
                 # The friction estimate follows the wheel's acceleration through a
                 # 10 Hz filter: the torque's drop shows in it for a few tens of ms.
@@ -581,6 +577,16 @@ class LockGuard:
             target = -seek.update(t, sc.mu)
         self._fallback_t = t
         return slip_tracking_torque(sc.kappa, target, sc.U, -sc.decel, sc.Fx, self._ctx.vehicle)
+
+    def _note_braked(self, mu: float, t: float) -> None:
+        """Take the friction ``mu`` [-] the wheel shows braked at ``t`` [s]: once it has
+        held for :data:`BRAKED_WINDOW` (its least over that time), the most of such
+        readings within ``peak_memory`` is kept; an older one gives way to the next."""
+        self._mu_recent.append(mu)
+        if len(self._mu_recent) == self._mu_recent.maxlen:
+            held = min(self._mu_recent)
+            if held >= self._mu_braked or t - self._mu_braked_t > self.peak_memory:
+                self._mu_braked, self._mu_braked_t = held, t
 
     def _rose_to_the_end(self) -> bool:
         """Whether the friction the wheel showed rose to the end of this release: its
