@@ -98,22 +98,30 @@ def test_below_15_kmh_the_ceiling_grows_only_where_a_wheel_spins_up_fast(periods
     assert u == 2900.0                                # it is forgotten, as a lesson is
 
 
-def ice_spin_up(g, k, curve=(24.9, 1.96, 0.083, -7.3), slip0=-0.35, U=20.0):
-    """A front wheel released at ``slip0`` spinning up on a sharp ice curve (the
-    wheel equation at constant body speed, exact measurements); returns the
-    period after the release ended and the guard's last torque."""
+def wheel_on_curve(g, k, curve, omega, u, ask, U=20.0, released=True):
+    """The front wheel on ``curve`` (the wheel equation at constant body speed, exact
+    measurements), the guard given ``ask`` [N m] each period, until its release state
+    is no longer ``not released`` (``released``: until a release ends; False: until one
+    begins); returns the period after, the guard's last torque and the wheel speed."""
     from dcee_abs.road._kernels import magic_formula_ufunc
     Fz = VEH.static_axle_loads[0] / 2
-    omega, u = U * (1 + slip0) / VEH.R, 0.0
-    while True:
+    while k <= 5000:
         kappa = omega * VEH.R / U - 1.0
         y = np.array([U, omega, U / VEH.R])
-        u = g.apply(Measurement(k, k * 1e-3, y, u), 3000.0)
+        u = g.apply(Measurement(k, k * 1e-3, y, u), ask)
         k += 1
-        if g.diagnostics["guard_release"] == 0.0 or k > 5000:
-            return k, u
+        if (g.diagnostics["guard_release"] == 1.0) != released:
+            break
         mu = -float(magic_formula_ufunc(kappa, *curve))          # (braking: kappa < 0)
         omega += 1e-3 * (mu * Fz * VEH.R - u) / VEH.I_w
+    return k, u, omega
+
+
+def ice_spin_up(g, k, curve=(24.9, 1.96, 0.083, -7.3), slip0=-0.35, U=20.0):
+    """A front wheel released at ``slip0`` spinning up on a sharp ice curve; returns the
+    period after the release ended and the guard's last torque."""
+    k, u, _ = wheel_on_curve(g, k, curve, U * (1 + slip0) / VEH.R, 0.0, 3000.0, U)
+    return k, u
 
 
 def test_a_slow_spin_up_teaches_where_the_peak_is_and_what_torque_the_tyre_carries():
@@ -189,18 +197,10 @@ def test_a_better_road_is_told_after_a_peak_forgotten_by_age():
 
 
 def run_away(g, k, curve, torque, slip0=-0.02, U=20.0):
-    """The front wheel braked at ``torque`` [N m] on ``curve`` from ``slip0`` (the wheel
-    equation at constant body speed, exact measurements) until the guard releases it;
-    returns the period and the slip reached."""
-    from dcee_abs.road._kernels import magic_formula_ufunc
-    Fz = VEH.static_axle_loads[0] / 2
-    omega, u = U * (1 + slip0) / VEH.R, torque
-    while g.diagnostics["guard_release"] == 0.0 and k < 5000:
-        y = np.array([U, omega, U / VEH.R])
-        u = g.apply(Measurement(k, k * 1e-3, y, u), torque)
-        k += 1
-        mu = -float(magic_formula_ufunc(omega * VEH.R / U - 1.0, *curve))
-        omega += 1e-3 * (mu * Fz * VEH.R - u) / VEH.I_w
+    """The front wheel braked at ``torque`` [N m] on ``curve`` from ``slip0`` until the
+    guard releases it; returns the period and the slip reached."""
+    k, _, omega = wheel_on_curve(g, k, curve, U * (1 + slip0) / VEH.R, torque, torque, U,
+                                 released=False)
     return k, omega * VEH.R / U - 1.0
 
 
@@ -230,8 +230,8 @@ def test_a_slow_spin_up_behind_a_collapsed_peak_is_no_lesson_of_the_road_s_frict
 def test_a_torque_step_s_transient_is_not_taken_for_the_road_s_friction():
     """A stop that starts on ice with a step to 3000 N m: before the wheel's measured
     deceleration catches up, the friction estimate reads about 0.3 for some 10 ms (0.5
-    in a DCEE run on the campaigns' ice, 0.9.28 by hand).  That is no friction the road carries, so a
-    wet road after the spin-up is a better road."""
+    in a DCEE run on the campaigns' ice, 0.9.28 by hand).  That is no friction the road
+    carries, so a wet road after the spin-up is a better road."""
     g = guard()
     ice = (7.07, 1.36, 0.0683, -5.41)           # a flat world ice curve
     k, slip = run_away(g, 0, ice, 3000.0, slip0=0.0)
