@@ -27,7 +27,7 @@ from .sensors import SpeedSensors
 from .simulation import SimulationResult, simulate
 from .vehicle import SevenDofPlant, VehicleParams, jaguar_xj
 
-__version__ = "0.9.28"
+__version__ = "0.9.29"
 
 __all__ = [
     "simulate", "SimulationResult", "BrakingEnv", "Controller", "CONTROLLERS", "make_controller",

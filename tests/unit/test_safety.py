@@ -284,7 +284,9 @@ def test_a_peak_shown_past_a_slip_of_0_15_starts_no_release_in_the_stable_range(
     (5.0, -0.13, False),       # ... but not within five sigma of a slow wheel's noise
     (3.0, -0.4, False),        # below 15 km/h only a locked wheel is released
     (3.0, -0.8, True),
-    (1.5, -0.95, False),       # below 7 km/h none
+    (1.5, -0.95, True),        # down to 1 m/s (min_speed) a locked wheel is released
+    (1.5, -0.45, False),       # ... only a locked one
+    (0.9, -0.95, False),       # below min_speed none
 ])
 def test_where_a_release_begins(U, slip, released):
     g = LockGuard(slip_release=0.1)

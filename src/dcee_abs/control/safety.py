@@ -281,10 +281,16 @@ class LockGuard:
         (default 15 km/h, the speed of SPEC 11's lock rule: below it a lock is
         allowed, and a controller may well brake at a large slip there).
     crawl_speed, slip_locked : float
-        Body speed below which releases stop [m/s] (7 km/h, where production
-        ABS steps aside), and the slip past which a wheel counts as locked
-        between it and ``lock_speed`` [-].  On ice whose locked friction is
-        0.01 a wheel left locked at 15 km/h takes two minutes to stop the car.
+        Body speed below which releases stop [m/s], and the slip past which a
+        wheel counts as locked between it and ``lock_speed`` [-].  On ice whose
+        locked friction is 0.01 a wheel left locked at 15 km/h takes two minutes
+        to stop the car.  Production ABS steps aside at about 7 km/h, where a
+        real tyre still slides at most of its peak; a Magic Formula curve with C
+        near 2 keeps ``D sin(C pi / 2)``, almost nothing, at lock.  So the
+        default is ``min_speed``'s 1 m/s (7 km/h before 0.9.29: on
+        ``29.1166,1.99239,0.0576118,-1.77586`` the locked wheel took 27.6 s and
+        33.6 m from 7 km/h to 1 m/s, the oracle 3.2 s and 4.7 m;
+        ``docs/robustness.md`` 0.9.29).
     slip_noise_speed : float
         A release begins only at a slip above this over the body speed [m/s]:
         five standard deviations of the measured slip, which is 0.16 m/s over
@@ -329,7 +335,7 @@ class LockGuard:
     recover_fraction: float = 0.8
     learn_time: float = 0.1
     lock_speed: float = 15.0 / 3.6
-    crawl_speed: float = 7.0 / 3.6
+    crawl_speed: float = 1.0
     slip_locked: float = 0.5
     slip_noise_speed: float = 0.8
     min_speed: float = 1.0
