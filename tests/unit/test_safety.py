@@ -296,6 +296,17 @@ def test_where_a_release_begins(U, slip, released):
     assert (g.diagnostics["guard_releases"] > 0) == released
 
 
+def test_a_noisier_slip_asks_more_slip_before_a_release():
+    """``noise`` (the measured slip's standard deviation over the data sheet's, from the
+    fault handling) widens the noise bound ``slip_noise_speed / U``: at 1.5 m/s a slip
+    of 0.6 is past 0.53 and released, but within twice that it is noise."""
+    for noise, released in ((1.0, True), (0.5, True), (2.0, False)):
+        g = guard()
+        for k in range(80):
+            g.apply(meas(k, 1.5, -0.6, 500.0), 500.0, noise=noise)
+        assert (g.diagnostics["guard_releases"] > 0) == released, noise
+
+
 class FullTorqueBehindTheGuard:
     """The worst controller there is, always asking for the most torque, behind the guard."""
 

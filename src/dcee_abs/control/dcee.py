@@ -756,8 +756,11 @@ class DCEEController:
             # every seed while DCEE brakes well, docs/four_wheel.md)
             lost = f.diagnostics["lost"] and not self._four
             self._lost_for = self._lost_for + self._ctx.dt if lost else 0.0
+            m = None if self.faults is None else self.faults.monitor
+            # (a noise burst the handling has found widens the guard's slip noise too)
+            noise = 1.0 if m is None else math.sqrt(max(m.noise_scale[0], m.noise_scale[1]))
             self._u = self.guard.apply(measurement, self._u,
-                                       lost=self._lost_for >= LOST_FALLBACK_TIME)
+                                       lost=self._lost_for >= LOST_FALLBACK_TIME, noise=noise)
             if self.guard.diagnostics["guard_lessons"] > lessons:
                 f.request_widen()           # the wheel showed a peak the prior did not hold
             if self.guard.diagnostics["guard_gripped"] > gripped and self.retrogressive:

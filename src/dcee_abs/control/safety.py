@@ -296,7 +296,8 @@ class LockGuard:
         five standard deviations of the measured slip, which is 0.16 m/s over
         ``U`` with the paper's sensors (measured through
         :class:`~dcee_abs.control.signals.SpeedConditioner`), so that the
-        noise of a slow wheel is not taken for a lock.
+        noise of a slow wheel is not taken for a lock (times ``noise`` in
+        :meth:`apply`, when the fault handling holds a sensor noisier).
     min_speed : float
         Body speed below which the floor and the fallback step aside too [m/s]; a
         controller lost or stalled below it gets the full brake (``u_max``).
@@ -403,10 +404,14 @@ class LockGuard:
         self._seeker = copy.copy(self.fallback_seek)   # (its own state, per run)
         self.diagnostics = dict.fromkeys(self.fields, 0.0)
 
-    def apply(self, measurement: Measurement, proposed: float, lost: bool = False) -> float:
+    def apply(self, measurement: Measurement, proposed: float, lost: bool = False,
+              noise: float = 1.0) -> float:
         """The torque to apply [N m] given the controller's ``proposed`` one; ``lost``:
         the controller declares its estimate lost, and the guard brakes on its own
-        (the fallback's slip law, whatever the controller asks)."""
+        (the fallback's slip law, whatever the controller asks); ``noise``: the
+        measured slip's standard deviation over the data sheet's (the fault handling
+        holding a sensor noisier than its sheet; at least 1), which widens
+        ``slip_noise_speed`` by as much."""
         sc, t, dt = self._sc, measurement.t, self._ctx.dt
         # the torque the wheel got over the last period, and the brake's state now
         applied = self._brake.apply(measurement.u_prev) if measurement.k > 0 else 0.0
@@ -432,7 +437,7 @@ class LockGuard:
                 self._releasing = False
             start = self._start_slip if sc.U > self.lock_speed else self.slip_locked
             if (not self._releasing and sc.U > self.crawl_speed
-                    and sc.kappa < -max(start, self.slip_noise_speed / sc.U)):
+                    and sc.kappa < -max(start, max(noise, 1.0) * self.slip_noise_speed / sc.U)):
                 self._releasing = True
                 self._releases += 1
                 self._u_start = reached
