@@ -494,8 +494,8 @@ class _Scripted(LockGuard):
         super().__init__()
         self.at, self.key = at, key
 
-    def apply(self, measurement, proposed, lost=False):
-        u = super().apply(measurement, proposed)
+    def apply(self, measurement, proposed, lost=False, noise=1.0):
+        u = super().apply(measurement, proposed, lost, noise)
         if measurement.k >= self.at:
             self.diagnostics[self.key] = 1.0
         return u
