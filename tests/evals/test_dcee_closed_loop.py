@@ -235,16 +235,21 @@ def test_on_a_broad_world_curve_the_guard_learns_that_the_peak_lies_past_its_rel
     0.3), seeds 0 and 1: without the raise the guard released the wheel 127 times in
     seed 0 as DCEE held it near its peak, by hand at 0.9.21 1.280 / 1.189 of the
     oracle's distance; since 0.9.22 two releases that showed no peak raise the release
-    slip (docs/robustness.md, 0.9.22)."""
+    slip (docs/robustness.md, 0.9.22).  The releases counted are those begun above
+    ``lock_speed``, where the raise acts (below it only a locked wheel is released, down
+    to 1 m/s since 0.9.29)."""
     from dcee_abs.control.safety import LockGuard
     out = {}
     for raise_ in (1.5, None):
         for seed in (0, 1):
-            r = simulate(make_controller("dcee", guard=LockGuard(release_raise=raise_)),
+            guard = LockGuard(release_raise=raise_)
+            r = simulate(make_controller("dcee", guard=guard),
                          "4.25441,1.47309,0.356121,-0.792021", 20.0, seed=seed)
-            m = r.metrics
+            m, s = r.metrics, r.signals
             assert m.stopped and m.wheel_lock_longest_s <= 0.1, (raise_, seed)
-            out[raise_, seed] = (m.distance_ratio, r.signals["ctrl_guard_releases"][-1])
+            began = np.nonzero(np.diff(s["ctrl_guard_releases"]) > 0)[0] + 1
+            out[raise_, seed] = (m.distance_ratio,
+                                 int(np.sum(s["U"][began] > guard.lock_speed)))
     for seed in (0, 1):
         assert out[1.5, seed][0] < out[None, seed][0]
         assert out[1.5, seed][1] < 0.25 * out[None, seed][1]
