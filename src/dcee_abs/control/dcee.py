@@ -756,11 +756,9 @@ class DCEEController:
             # every seed while DCEE brakes well, docs/four_wheel.md)
             lost = f.diagnostics["lost"] and not self._four
             self._lost_for = self._lost_for + self._ctx.dt if lost else 0.0
-            m = None if self.faults is None else self.faults.monitor
-            # (a noise burst the handling has found widens the guard's slip noise too)
-            noise = 1.0 if m is None else math.sqrt(max(m.noise_scale[0], m.noise_scale[1]))
             self._u = self.guard.apply(measurement, self._u,
-                                       lost=self._lost_for >= LOST_FALLBACK_TIME, noise=noise)
+                                       lost=self._lost_for >= LOST_FALLBACK_TIME,
+                                       noise=self._slip_noise())
             if self.guard.diagnostics["guard_lessons"] > lessons:
                 f.request_widen()           # the wheel showed a peak the prior did not hold
             if self.guard.diagnostics["guard_gripped"] > gripped and self.retrogressive:
@@ -824,6 +822,13 @@ class DCEEController:
         """
         v = self._ctx.vehicle
         return max(slip_tracking_torque(0.0, 0.0, U_FLOOR, -2.0 * F_star / v.m, -F_star, v), 0.0)
+
+    def _slip_noise(self) -> float:
+        """The measured slip's standard deviation over the data sheet's [-]: the root of
+        the larger of U's and omega_f's noise scales the fault handling holds (1 without
+        it), so that a noise burst widens the guard's slip noise bound too."""
+        m = None if self.faults is None else self.faults.monitor
+        return 1.0 if m is None else math.sqrt(max(m.noise_scale[0], m.noise_scale[1]))
 
     def _sensors_doubted(self) -> bool:
         """Whether the fault handling holds a sensor failed, or noisier than its data
